@@ -1,0 +1,44 @@
+cmake_minimum_required(VERSION 3.0.2)
+project(airground_formation)
+
+find_package(catkin REQUIRED COMPONENTS
+  geometry_msgs
+  message_generation
+  sensor_msgs
+  std_msgs
+  visualization_msgs
+)
+
+# The ROS-free library in src/airground_formation (see setup.py).
+catkin_python_setup()
+
+add_message_files(
+  FILES
+  AttitudeCommand.msg
+  FormationError.msg
+)
+
+generate_messages(
+  DEPENDENCIES
+  geometry_msgs
+  sensor_msgs
+  std_msgs
+  visualization_msgs
+)
+
+catkin_package(
+  CATKIN_DEPENDS geometry_msgs message_runtime sensor_msgs std_msgs visualization_msgs
+)
+
+# Nodes: thin rospy shells over the library (each listed as it lands in nodes/).
+# catkin_install_python(PROGRAMS nodes/<node> DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
+install(DIRECTORY config launch
+  DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
+)
+
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  # rostests are added here as the .test files under test/ arrive:
+  # add_rostest(test/<name>.test)
+endif()

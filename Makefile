@@ -1,0 +1,27 @@
+# airground_formation: the two commands a newcomer types are 'make run' and 'make test'.
+# Both run 'make setup' first (idempotent: apt packages, .venv, catkin build in .ws/).
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+.PHONY: help setup run test bench lint clean
+
+help:
+	@echo "make run    - set up, then run the main job (see README)"
+	@echo "make test   - set up, then run the whole test suite"
+	@echo "make setup  - install dependencies and build (idempotent)"
+	@echo "make bench  - run the benchmarks in bench/"
+	@echo "make clean  - remove .venv, .ws and results"
+
+setup:
+	@bash scripts/setup.sh
+
+run: setup
+	@bash scripts/run.sh
+
+test: setup
+	@bash scripts/test.sh
+
+bench: setup
+	@bash -c 'source scripts/env.sh && for b in bench/bench_*.py; do python "$$b" || exit 1; done'
+
+clean:
+	rm -rf .venv .ws results

@@ -1,0 +1,10 @@
+"""Python set-up of the airground_formation library; catkin calls it through catkin_python_setup()."""
+
+from setuptools import setup
+
+from catkin_pkg.python_setup import generate_distutils_setup
+
+setup(**generate_distutils_setup(
+    packages=["airground_formation"],
+    package_dir={"": "src"},
+))

@@ -1,0 +1,31 @@
+"""Exceptions of the airground_formation library.
+
+Every error a user can cause names what is wrong: a configuration error names
+the key (as a dotted path) and the file, a synthesis error says which stage of
+the gain synthesis failed and why.
+"""
+
+from typing import Optional
+
+
+class AirGroundError(Exception):
+    """Base class of every error this library raises on purpose."""
+
+
+class ConfigError(AirGroundError, ValueError):
+    """A configuration file or mapping is invalid.
+
+    ``key`` is the dotted path of the offending key (``"Q_e"``,
+    ``"published.K_A"``), ``source`` the file it came from, when known.
+    """
+
+    def __init__(self, key: str, message: str, source: Optional[str] = None) -> None:
+        self.key = key
+        self.message = message
+        self.source = source
+        where = "{}: ".format(source) if source else ""
+        super().__init__("{}{}: {}".format(where, key, message))
+
+
+class SynthesisError(AirGroundError, RuntimeError):
+    """The LMI gain synthesis could not return a certified gain."""

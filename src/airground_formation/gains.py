@@ -1,0 +1,206 @@
+"""Gain and LMI-weight files: the configs of Sections 4 and 5, and gain files.
+
+Two YAML forms share the model keys ``dt``, ``R``, ``g``, ``drone_measurement``
+(and ``alpha``):
+
+* a *gains config* (``config/gains_simulation.yaml``,
+  ``config/gains_experiment.yaml``) adds the LMI weights ``Q_e``, ``Q_u``, the
+  ``published`` gains of the paper and optional ``synthesis`` options;
+* a *gains file*, written by ``gains --out`` and loaded by the controller
+  nodes, adds ``K_A``, ``K_1``, ``K_2`` and an informative ``report``.
+
+:func:`load_controller_gains` accepts both (a config gives its published gains).
+"""
+
+from dataclasses import dataclass, field
+from typing import Any, Dict, Mapping, Optional
+
+import numpy as np
+import yaml
+
+from airground_formation import error_system as es
+from airground_formation.errors import ConfigError
+from airground_formation.validation import (check_keys, finite_float, finite_matrix,
+                                            load_yaml_mapping, weight_matrix)
+
+#: The drone measurements: (16a), and (35) as corrected in design.md.
+DRONE_MEASUREMENTS = ("z_A", "z_A_prime")
+
+_MODEL_REQUIRED = ("dt", "R", "g", "drone_measurement")
+_MODEL_OPTIONAL = ("alpha",)
+_GAIN_KEYS = ("K_A", "K_1", "K_2")
+
+
+@dataclass(frozen=True)
+class FormationModel:
+    """The discrete error system (14) and its measurements (16), (35)."""
+
+    dt: float
+    r: float
+    g: float
+    drone_measurement: str = "z_A"
+    alpha: Optional[float] = None
+
+    def __post_init__(self) -> None:
+        if self.drone_measurement not in DRONE_MEASUREMENTS:
+            raise ConfigError("drone_measurement", "must be one of {}, got {!r}".format(
+                ", ".join(DRONE_MEASUREMENTS), self.drone_measurement))
+        if self.drone_measurement == "z_A_prime" and self.alpha is None:
+            raise ConfigError("alpha", "missing (drone_measurement z_A_prime needs alpha)")
+
+    def discrete_system(self):
+        """(A_d, B_d) of (14)."""
+        return es.discretize_euler(*es.continuous_error_system(self.g), self.dt)
+
+    def drone_measurement_matrix(self) -> np.ndarray:
+        """C_A of (16a) or C'_A of (35)."""
+        if self.drone_measurement == "z_A":
+            return es.measurement_drone()
+        return es.measurement_drone_pd(float(self.alpha))
+
+    def measurement_matrix(self) -> np.ndarray:
+        """C of (25): the stacked measurement matrices."""
+        return es.stacked_measurement(self.drone_measurement_matrix())
+
+    @property
+    def drone_gain_shape(self):
+        return (2, self.drone_measurement_matrix().shape[0])
+
+    def as_dict(self) -> Dict[str, Any]:
+        out = {"dt": self.dt, "R": self.r, "g": self.g,
+               "drone_measurement": self.drone_measurement}  # type: Dict[str, Any]
+        if self.alpha is not None:
+            out["alpha"] = self.alpha
+        return out
+
+
+@dataclass(frozen=True)
+class ControllerGains:
+    """K = diag(K_A, K_1, K_2) of (24) with the model it was made for."""
+
+    model: FormationModel
+    k_a: np.ndarray
+    k_1: np.ndarray
+    k_2: np.ndarray
+    source: str = ""
+
+    def stacked(self) -> np.ndarray:
+        return es.block_diag_gain(self.k_a, self.k_1, self.k_2)
+
+
+@dataclass(frozen=True)
+class SynthesisOptions:
+    """Options of the gain-selection rule (see :mod:`airground_formation.synthesis`)."""
+
+    cost_tolerance: float = 1e-5
+    decay_margin: float = 1e-3
+    decay_tolerance: float = 1e-4
+    solver: str = "CLARABEL"
+
+
+@dataclass(frozen=True)
+class GainsConfig:
+    """A gains config: model, LMI weights Q_e (8x8), Q_u (6x6), published gains."""
+
+    model: FormationModel
+    q_e: np.ndarray
+    q_u: np.ndarray
+    published: Optional[ControllerGains] = None
+    synthesis: SynthesisOptions = field(default_factory=SynthesisOptions)
+    source: Optional[str] = None
+
+
+def _parse_model(data: Mapping[str, Any], source: Optional[str]) -> FormationModel:
+    dt = finite_float(data["dt"], "dt", source, positive=True)
+    r = finite_float(data["R"], "R", source, positive=True)
+    g = finite_float(data["g"], "g", source, positive=True)
+    alpha = None
+    if "alpha" in data:
+        alpha = finite_float(data["alpha"], "alpha", source, positive=True)
+    try:
+        return FormationModel(dt=dt, r=r, g=g, drone_measurement=data["drone_measurement"],
+                              alpha=alpha)
+    except ConfigError as exc:
+        raise ConfigError(exc.key, exc.message, source) from None
+
+
+def _parse_gains(data: Mapping[str, Any], model: FormationModel, prefix: str,
+                 source: Optional[str], origin: str) -> ControllerGains:
+    rows, cols = model.drone_gain_shape
+    return ControllerGains(
+        model=model,
+        k_a=finite_matrix(data["K_A"], rows, cols, prefix + "K_A", source),
+        k_1=finite_matrix(data["K_1"], 2, 2, prefix + "K_1", source),
+        k_2=finite_matrix(data["K_2"], 2, 2, prefix + "K_2", source),
+        source=origin)
+
+
+def parse_gains_config(data: Mapping[str, Any], source: Optional[str] = None) -> GainsConfig:
+    """Validate a gains-config mapping; errors name the key."""
+    check_keys(data, _MODEL_REQUIRED + ("Q_e", "Q_u"),
+               _MODEL_OPTIONAL + ("published", "synthesis"), source=source)
+    model = _parse_model(data, source)
+    q_e = weight_matrix(data["Q_e"], es.N_STATES, "Q_e", source)
+    q_u = weight_matrix(data["Q_u"], es.N_INPUTS, "Q_u", source, definite=True)
+    published = None
+    if data.get("published") is not None:
+        check_keys(data["published"], _GAIN_KEYS, prefix="published.", source=source)
+        published = _parse_gains(data["published"], model, "published.", source, "published")
+    options = SynthesisOptions()
+    if data.get("synthesis") is not None:
+        syn = data["synthesis"]
+        check_keys(syn, (), ("cost_tolerance", "decay_margin", "decay_tolerance", "solver"),
+                   prefix="synthesis.", source=source)
+        solver = syn.get("solver", options.solver)
+        if solver not in ("CLARABEL", "SCS"):
+            raise ConfigError("synthesis.solver", "must be CLARABEL or SCS, got {!r}".format(
+                solver), source)
+        options = SynthesisOptions(
+            cost_tolerance=finite_float(syn.get("cost_tolerance", options.cost_tolerance),
+                                        "synthesis.cost_tolerance", source, positive=True),
+            decay_margin=finite_float(syn.get("decay_margin", options.decay_margin),
+                                      "synthesis.decay_margin", source, positive=True),
+            decay_tolerance=finite_float(syn.get("decay_tolerance", options.decay_tolerance),
+                                         "synthesis.decay_tolerance", source, positive=True),
+            solver=solver)
+    return GainsConfig(model=model, q_e=q_e, q_u=q_u, published=published,
+                       synthesis=options, source=source)
+
+
+def load_gains_config(path: str) -> GainsConfig:
+    """Load and validate a gains config file."""
+    return parse_gains_config(load_yaml_mapping(path), source=path)
+
+
+def parse_controller_gains(data: Mapping[str, Any], source: Optional[str] = None) -> ControllerGains:
+    """Gains from a gains file (top-level K_A, K_1, K_2) or a gains config (its published gains)."""
+    if "K_A" not in data and "Q_e" in data:
+        config = parse_gains_config(data, source)
+        if config.published is None:
+            raise ConfigError("published", "missing: this gains config holds no gains; "
+                              "write a gains file with 'gains --out'", source)
+        return config.published
+    check_keys(data, _MODEL_REQUIRED + _GAIN_KEYS, _MODEL_OPTIONAL + ("report",), source=source)
+    model = _parse_model(data, source)
+    return _parse_gains(data, model, "", source, "file")
+
+
+def load_controller_gains(path: str) -> ControllerGains:
+    """Load the gains a controller uses, from a gains file or a gains config."""
+    return parse_controller_gains(load_yaml_mapping(path), source=path)
+
+
+def _rows(matrix: np.ndarray):
+    return [[float(x) for x in row] for row in np.asarray(matrix)]
+
+
+def gains_file_text(gains: ControllerGains, report: Optional[Mapping[str, Any]] = None) -> str:
+    """The YAML text of a gains file, as ``gains --out`` writes it."""
+    data = gains.model.as_dict()
+    data.update({"K_A": _rows(gains.k_a), "K_1": _rows(gains.k_1), "K_2": _rows(gains.k_2)})
+    if report:
+        data["report"] = dict(report)
+    header = ("# airground_formation gains file: K = diag(K_A, K_1, K_2) of (24),\n"
+              "# u_A = K_A z_A, u_1 = K_1 z_1, u_2 = K_2 z_2. Load it with --gains or the\n"
+              "# controllers' ~gains parameter.\n")
+    return header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None)

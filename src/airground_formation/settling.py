@@ -1,0 +1,48 @@
+"""The settling time t-bar of (33) on sampled error series."""
+
+from typing import Optional, Sequence
+
+import numpy as np
+
+
+def settling_index(errors, eps: float):
+    """Index of the first sample after which every |error| stays below eps.
+
+    ``errors``: ``[..., N, m]`` (N samples of m errors, leading batch axes).
+    Returns an integer array of shape ``[...]``: the index k such that
+    |e_j(t_i)| < eps for all i >= k and all j, or -1 when the last sample is
+    not settled (never settled within the series). A NaN error counts as not
+    settled.
+    """
+    errors = np.asarray(errors, dtype=float)
+    if errors.ndim < 2:
+        raise ValueError("errors must have shape [..., N, m], got {}".format(errors.shape))
+    n = errors.shape[-2]
+    if n == 0:
+        raise ValueError("errors has no samples")
+    ok = np.abs(errors) < eps  # NaN compares False: not settled
+    bad = ~np.all(ok, axis=-1)  # [..., N]
+    # last bad sample: index from the end of the first True in the reversed array
+    rev = bad[..., ::-1]
+    any_bad = np.any(bad, axis=-1)
+    last_bad = n - 1 - np.argmax(rev, axis=-1)
+    idx = np.where(any_bad, last_bad + 1, 0)
+    return np.where(idx >= n, -1, idx)
+
+
+def settling_time(times: Sequence[float], errors, eps: float, columns=None) -> Optional[float]:
+    """t-bar of (33) for one series: the first time after which all |errors| < eps.
+
+    ``times``: N sample times (s); ``errors``: ``[N, m]``; ``columns``: the
+    subset of error columns to use (t-bar_1 and t-bar_2 of the paper use the
+    G1 and G2 errors alone). Returns None when the errors never settle within
+    the series, ``times[0]`` when they are settled from the start.
+    """
+    times = np.asarray(times, dtype=float)
+    errors = np.asarray(errors, dtype=float)
+    if errors.ndim != 2 or errors.shape[0] != times.shape[0]:
+        raise ValueError("errors must be [N, m] with N = len(times)")
+    if columns is not None:
+        errors = errors[:, list(columns)]
+    k = int(settling_index(errors, eps))
+    return None if k < 0 else float(times[k])
