@@ -290,11 +290,14 @@ def synthesize_gains(config: GainsConfig) -> GainReport:
     gamma_bound = gamma_star * (1.0 + opts.cost_tolerance)
     cp = prob.cp
     x, basis, k_1, k_2, rho, rho2, cons = prob.structured_problem(gamma_bound)
-    feasibility = cp.Problem(cp.Minimize(0), cons)
+    # One compiled problem serves steps 2 and 3: the bisection only needs to know
+    # whether it is feasible, step 3 needs its solution at rho_t.
+    k_expr = prob._block_gain(sum(x[n] * basis[n] for n in range(len(basis))), k_1, k_2)
+    problem = cp.Problem(cp.Minimize(cp.sum_squares(k_expr)), cons)
 
     def feasible(r: float) -> bool:
         rho.value, rho2.value = r, r * r
-        status = prob._solve(feasibility, "decay bisection", raise_on_failure=False)
+        status = prob._solve(problem, "decay bisection", raise_on_failure=False)
         if status not in ("optimal", "optimal_inaccurate") or x.value is None:
             return False
         k_a, k1, k2 = prob.gains_from(x, basis, k_1, k_2)
@@ -316,11 +319,9 @@ def synthesize_gains(config: GainsConfig) -> GainReport:
             lo = mid
     timings["decay_bisection"] = time.perf_counter() - t1
     rho_t = min(hi + opts.decay_margin, 0.5 * (1.0 + hi))
-    rho.value, rho2.value = rho_t, rho_t * rho_t
     t2 = time.perf_counter()
-    k_expr = prob._block_gain(sum(x[n] * basis[n] for n in range(len(basis))), k_1, k_2)
-    final = cp.Problem(cp.Minimize(cp.sum_squares(k_expr)), cons)
-    status = prob._solve(final, "smallest gain")
+    rho.value, rho2.value = rho_t, rho_t * rho_t
+    status = prob._solve(problem, "smallest gain")
     if status not in ("optimal", "optimal_inaccurate") or x.value is None:
         raise SynthesisError("smallest gain at decay {:.6f}: solver {} returned status {!r}".format(
             rho_t, opts.solver, status))

@@ -1,0 +1,157 @@
+"""Control core on hand-made cases: FL inverse and clipping, drone models, APF, t-bar."""
+
+import math
+
+import numpy as np
+import pytest
+
+from airground_formation import apf, models
+from airground_formation import error_system as es
+from airground_formation.settling import settling_index, settling_time
+
+R = 0.18
+
+
+@pytest.mark.parametrize("theta,ux,uy", [(0.0, 0.2, 0.0), (0.7, -0.1, 0.15), (-2.5, 0.05, -0.2),
+                                         (math.pi, 0.0, 0.3)])
+def test_fl_inverse_moves_the_point_ahead_with_the_virtual_input(theta, ux, uy):
+    v, omega = models.feedback_linearization_inverse(theta, ux, uy, R)
+    state = np.array([0.3, -0.4, theta])
+    h = 1e-6
+    p0 = models.point_ahead(state, R)
+    p1 = models.point_ahead(models.unicycle_step(state, v, omega, h), R)
+    np.testing.assert_allclose((p1 - p0) / h, [ux, uy], atol=1e-5)
+
+
+def test_fl_inverse_formula():
+    v, omega = models.feedback_linearization_inverse(math.pi / 2, 0.1, 0.2, R)
+    assert v == pytest.approx(0.2)
+    assert omega == pytest.approx(-0.1 / R)
+
+
+def test_clipping_is_per_channel_and_safe():
+    v, w = models.clip_unicycle_command(np.array([0.7, -0.9, 0.3, np.nan]),
+                                        np.array([0.1, -2.0, 0.8, 0.2]), 0.5, 0.5)
+    np.testing.assert_allclose(v, [0.5, -0.5, 0.3, 0.0])
+    np.testing.assert_allclose(w, [0.1, -0.5, 0.5, 0.2])
+    v, w = models.unicycle_command(0.0, 10.0, 10.0, R, 0.5, 0.5)
+    assert (v, w) == (0.5, 0.5)
+
+
+def test_fl_inverse_rejects_nonpositive_r():
+    with pytest.raises(ValueError):
+        models.feedback_linearization_inverse(0.0, 1.0, 0.0, 0.0)
+
+
+def test_full_drone_model_reduces_to_small_angle_model():
+    mass, g = 0.42, models.GRAVITY
+    phi, theta = 1e-3, -2e-3
+    thrust = models.z_controller_thrust(phi, theta, 0.0, mass, g)
+    ddx, ddy, ddz = models.drone_acceleration_full(phi, theta, thrust, mass, g)
+    sx, sy = models.drone_acceleration_small_angle(phi, theta, g)
+    assert ddz == pytest.approx(0.0, abs=1e-12)  # (4) with r_1 = 0 holds altitude
+    assert ddx == pytest.approx(sx, rel=1e-5)
+    assert ddy == pytest.approx(sy, rel=1e-5)
+    # At larger angles (3) with (4) gives ddy = g tan(phi), no longer the g phi of (5).
+    phi, theta = 0.3, 0.0
+    thrust = models.z_controller_thrust(phi, theta, 0.0, mass, g)
+    _, ddy, _ = models.drone_acceleration_full(phi, theta, thrust, mass, g)
+    assert ddy == pytest.approx(g * math.tan(phi))
+
+
+def test_frame_swap_is_an_involution():
+    xy = np.array([[1.0, 2.0], [-3.0, 0.5]])
+    np.testing.assert_array_equal(models.world_to_flair(xy), [[2.0, 1.0], [0.5, -3.0]])
+    np.testing.assert_array_equal(models.flair_to_world(models.world_to_flair(xy)), xy)
+
+
+def test_error_system_structure():
+    a, b = es.continuous_error_system(9.81)
+    # (8): the drone's double integrators and the couplings into Delta_A1.
+    assert a[es.E_AX, es.DE_AX] == 1 and a[es.E_AY, es.DE_AY] == 1
+    assert b[es.DE_AX, 1] == -9.81 and b[es.DE_AY, 0] == 9.81
+    assert a[es.E_A1X, es.DE_AY] == -1 and a[es.E_A1Y, es.DE_AX] == -1
+    np.testing.assert_array_equal(b[es.E_12X], [0, 0, -1, 0, 1, 0])
+    a_d, b_d = es.discretize_euler(a, b, 0.02)
+    np.testing.assert_array_equal(a_d, np.eye(8) + 0.02 * a)
+    np.testing.assert_array_equal(b_d, 0.02 * b)
+    c = es.stacked_measurement(es.measurement_drone())
+    assert c.shape == (8, 8)
+    cp = es.measurement_drone_pd(1.222)
+    np.testing.assert_array_equal(cp[0, [es.E_AY, es.DE_AY]], [1.0, 1.222])
+    np.testing.assert_array_equal(cp[1, [es.E_AX, es.DE_AX]], [1.0, 1.222])
+
+
+# --- APF (26)-(28) -------------------------------------------------------------------------
+
+K_REP, D_REP, MASS, DT = 700.0, 5 * R, 1.4, 0.02
+
+
+def test_apf_magnitude_and_direction():
+    d = 0.5
+    f = apf.repulsive_force([0.0, 0.0], [0.0, d], K_REP, D_REP)
+    expected = K_REP / D_REP ** 2 * (1 / d - 1 / D_REP)
+    assert f[0] == pytest.approx(0.0)
+    assert f[1] == pytest.approx(-expected)  # away from the source, which is at +y
+    diag = apf.repulsive_force([1.0, 1.0], [0.8, 0.8], K_REP, D_REP)
+    assert diag[0] > 0 and diag[1] > 0 and diag[0] == pytest.approx(diag[1])
+
+
+@pytest.mark.parametrize("d", [D_REP, D_REP + 1e-9, 2.0, 100.0])
+def test_apf_is_zero_at_and_beyond_d_rep(d):
+    np.testing.assert_array_equal(apf.repulsive_force([0.0, 0.0], [d, 0.0], K_REP, D_REP), [0, 0])
+
+
+def test_apf_is_finite_for_coincident_points():
+    f = apf.repulsive_force([1.0, 1.0], [1.0, 1.0], K_REP, D_REP)
+    assert np.all(np.isfinite(f)) and f[0] > 0
+
+
+def test_ground_corrections_respect_priority():
+    r1, r2 = np.array([0.0, 0.0]), np.array([0.3, 0.0])
+    du1, du2 = apf.ground_corrections(r1, r2, [], K_REP, D_REP, MASS, DT)
+    np.testing.assert_array_equal(du1, [0.0, 0.0])  # G1 ignores G2 (hypothesis e)
+    f = K_REP / D_REP ** 2 * (1 / 0.3 - 1 / D_REP)
+    np.testing.assert_allclose(du2, [0.5 * f / MASS * DT, 0.0])
+    du1, du2 = apf.ground_corrections(r1, r2, [np.array([-0.2, 0.0])], K_REP, D_REP, MASS, DT)
+    assert du1[0] > 0  # the obstacle at -x pushes G1 towards +x
+
+
+# --- t-bar (33) ----------------------------------------------------------------------------
+
+T = np.arange(6) * 0.02
+
+
+def test_settled_from_the_start():
+    assert settling_time(T, np.full((6, 6), 0.01), 0.1) == T[0]
+
+
+def test_never_settled():
+    e = np.full((6, 6), 0.01)
+    e[-1, 3] = 0.2
+    assert settling_time(T, e, 0.1) is None
+
+
+def test_settled_at_the_last_sample():
+    e = np.full((6, 6), 0.01)
+    e[-2, 0] = -0.5
+    assert settling_time(T, e, 0.1) == pytest.approx(T[-1])
+
+
+def test_threshold_is_strict_and_nan_is_not_settled():
+    e = np.full((6, 2), 0.01)
+    e[2, 1] = 0.1  # |e| = eps is not below eps
+    assert settling_time(T, e, 0.1) == pytest.approx(T[3])
+    e[4, 0] = np.nan
+    assert settling_time(T, e, 0.1) == pytest.approx(T[5])
+
+
+def test_subset_of_errors_and_batches():
+    e = np.full((6, 6), 0.01)
+    e[:4, 0] = 1.0  # drone error settles late
+    e[:2, 4] = 1.0  # G2 error settles early
+    assert settling_time(T, e, 0.1) == pytest.approx(T[4])
+    assert settling_time(T, e, 0.1, columns=[4, 5]) == pytest.approx(T[2])
+    assert settling_time(T, e, 0.1, columns=[2, 3]) == T[0]
+    batch = np.stack([e, np.full((6, 6), 1.0)])
+    np.testing.assert_array_equal(settling_index(batch, 0.1), [4, -1])
