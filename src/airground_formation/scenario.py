@@ -1,0 +1,123 @@
+"""Scenario files: start poses, the desired formation, obstacles (config/scenarios/).
+
+Schema (README, "Scenario files")::
+
+    name: triangle_top
+    duration: 120.0          # s
+    epsilon: 0.10            # m, for t-bar (33)
+    drone: {start: [x, y], desired: [x, y]}   # frame I, m; desired = (x_A^d, y_A^d)
+    g1: {start: [x, y, theta]}                # centre of rotation, heading in rad
+    g2: {start: [x, y, theta]}
+    delta_a1: [dx, dy]       # Delta_A1^d
+    delta_12: [dx, dy]       # Delta_12^d
+    obstacles: []            # static obstacles, [[x, y], ...]
+    gains: gains_simulation.yaml   # optional, relative to config/ (or absolute)
+
+Unknown keys, missing keys, wrong lengths and non-finite numbers are
+:class:`~airground_formation.errors.ConfigError` naming the key.
+"""
+
+import os
+from dataclasses import dataclass
+from typing import Any, Mapping, Optional, Tuple
+
+import numpy as np
+
+from airground_formation.control import FormationTarget
+from airground_formation.errors import ConfigError
+from airground_formation.validation import check_keys, finite_float, finite_vector, load_yaml_mapping
+
+#: The package's config/ folder, where scenario names and relative gain paths resolve.
+CONFIG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
+                                           "config"))
+SCENARIO_DIR = os.path.join(CONFIG_DIR, "scenarios")
+DEFAULT_GAINS = "gains_simulation.yaml"
+
+_REQUIRED = ("name", "duration", "epsilon", "drone", "g1", "g2", "delta_a1", "delta_12",
+             "obstacles")
+_OPTIONAL = ("gains", "description")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario."""
+
+    name: str
+    duration: float
+    epsilon: float
+    drone_start: Tuple[float, float]
+    g1_start: Tuple[float, float, float]
+    g2_start: Tuple[float, float, float]
+    target: FormationTarget
+    obstacles: Tuple[Tuple[float, float], ...]
+    gains_path: str
+    description: str = ""
+    source: Optional[str] = None
+
+
+def _tuple(vec: np.ndarray) -> tuple:
+    return tuple(float(x) for x in vec)
+
+
+def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Scenario:
+    """Validate a scenario mapping."""
+    check_keys(data, _REQUIRED, _OPTIONAL, source=source)
+    name = data["name"]
+    if not isinstance(name, str) or not name:
+        raise ConfigError("name", "must be a non-empty string, got {!r}".format(name), source)
+    duration = finite_float(data["duration"], "duration", source, positive=True)
+    epsilon = finite_float(data["epsilon"], "epsilon", source, positive=True)
+    check_keys(data["drone"], ("start", "desired"), prefix="drone.", source=source)
+    drone_start = finite_vector(data["drone"]["start"], 2, "drone.start", source)
+    desired = finite_vector(data["drone"]["desired"], 2, "drone.desired", source)
+    starts = []
+    for robot in ("g1", "g2"):
+        check_keys(data[robot], ("start",), prefix=robot + ".", source=source)
+        starts.append(finite_vector(data[robot]["start"], 3, robot + ".start", source))
+    delta_a1 = finite_vector(data["delta_a1"], 2, "delta_a1", source)
+    delta_12 = finite_vector(data["delta_12"], 2, "delta_12", source)
+    obstacles_raw = data["obstacles"]
+    if obstacles_raw is None:
+        obstacles_raw = []
+    if not isinstance(obstacles_raw, (list, tuple)):
+        raise ConfigError("obstacles", "must be a list of [x, y], got {!r}".format(obstacles_raw),
+                          source)
+    obstacles = tuple(_tuple(finite_vector(o, 2, "obstacles[{}]".format(i), source))
+                      for i, o in enumerate(obstacles_raw))
+    gains = data.get("gains", DEFAULT_GAINS)
+    if not isinstance(gains, str) or not gains:
+        raise ConfigError("gains", "must be a file name, got {!r}".format(gains), source)
+    base = os.path.dirname(source) if source else CONFIG_DIR
+    candidates = [gains] if os.path.isabs(gains) else [os.path.join(base, gains),
+                                                       os.path.join(CONFIG_DIR, gains)]
+    gains_path = next((p for p in candidates if os.path.isfile(p)), None)
+    if gains_path is None:
+        raise ConfigError("gains", "no such file: {}".format(" or ".join(candidates)), source)
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise ConfigError("description", "must be a string", source)
+    return Scenario(name=name, duration=duration, epsilon=epsilon,
+                    drone_start=_tuple(drone_start), g1_start=_tuple(starts[0]),
+                    g2_start=_tuple(starts[1]),
+                    target=FormationTarget(_tuple(desired), _tuple(delta_a1), _tuple(delta_12)),
+                    obstacles=obstacles, gains_path=os.path.normpath(gains_path),
+                    description=description, source=source)
+
+
+def resolve_scenario_path(name_or_file: str) -> str:
+    """A scenario file path from a file name or a shipped scenario's name."""
+    if os.path.isfile(name_or_file):
+        return name_or_file
+    shipped = os.path.join(SCENARIO_DIR, name_or_file + ".yaml")
+    if os.path.isfile(shipped):
+        return shipped
+    names = sorted(f[:-5] for f in os.listdir(SCENARIO_DIR) if f.endswith(".yaml")) \
+        if os.path.isdir(SCENARIO_DIR) else []
+    raise ConfigError("<scenario>", "{!r} is neither a file nor a shipped scenario (shipped: {})"
+                      .format(name_or_file, ", ".join(names) or "none"))
+
+
+def load_scenario(name_or_file: str) -> Scenario:
+    """Load a scenario by shipped name (``triangle_top``) or file path."""
+    path = resolve_scenario_path(name_or_file)
+    return parse_scenario(load_yaml_mapping(path), source=path)
