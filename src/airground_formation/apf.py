@@ -2,56 +2,64 @@
 
 Forces act between the points R ahead of the unicycles (and obstacle
 positions). G1 has priority (hypothesis e): only obstacles push G1; G2 is
-pushed by G1 and by the obstacles.
+pushed by G1 and by the obstacles. Functions are elementwise on components
+(floats or arrays), as in :mod:`airground_formation.models`.
 """
-
-from typing import Iterable, Tuple
 
 import numpy as np
 
-#: Below this distance (m) the direction of a repulsion is taken along +x and
-#: its magnitude evaluated at this distance, so a force is always finite.
+#: Distances (m) are evaluated no closer than this, so a force is always finite.
+#: Two points closer than this get a force of at most the magnitude there; two
+#: exactly coincident points, which have no direction, get none.
 MIN_DISTANCE = 1e-3
 
 
-def repulsion_magnitude(distance, k_rep: float, d_rep: float):
+def repulsion_magnitude(distance, k_rep, d_rep):
     """|F| of (26): (k_rep / d_rep^2) (1/d - 1/d_rep) for d < d_rep, else 0."""
-    d = np.maximum(np.asarray(distance, dtype=float), MIN_DISTANCE)
-    mag = (k_rep / d_rep ** 2) * (1.0 / d - 1.0 / d_rep)
-    return np.where(d < d_rep, mag, 0.0)
+    d = np.maximum(distance, MIN_DISTANCE)
+    return (k_rep / d_rep ** 2) * (1.0 / d - 1.0 / d_rep) * (d < d_rep)
 
 
-def repulsive_force(p_self, p_source, k_rep: float, d_rep: float):
-    """Force (26) on the body at ``p_self`` from the one at ``p_source``.
+def repulsive_force(px, py, sx, sy, k_rep, d_rep):
+    """Force (26) on the body at (px, py) from the one at (sx, sy).
 
-    It points away from the source (opposite to the vector from ``p_self`` to
-    ``p_source``). Arrays of shape ``[..., 2]``; returns ``[..., 2]``.
+    It points away from the source, opposite to the vector from the body to the
+    source. Returns (F_x, F_y).
     """
-    diff = np.asarray(p_self, dtype=float) - np.asarray(p_source, dtype=float)
-    dist = np.hypot(diff[..., 0], diff[..., 1])
-    coincident = dist < MIN_DISTANCE
-    safe = np.where(coincident, 1.0, dist)
-    ux = np.where(coincident, 1.0, diff[..., 0] / safe)
-    uy = np.where(coincident, 0.0, diff[..., 1] / safe)
-    mag = repulsion_magnitude(dist, k_rep, d_rep)
-    return np.stack([mag * ux, mag * uy], axis=-1)
+    dx = px - sx
+    dy = py - sy
+    d = np.maximum(np.hypot(dx, dy), MIN_DISTANCE)
+    scale = repulsion_magnitude(d, k_rep, d_rep) / d
+    return scale * dx, scale * dy
 
 
-def input_correction(total_force, mass: float, dt: float):
-    """Velocity correction of (27)-(28): (1/2) (sum F / M) dt."""
-    return 0.5 * np.asarray(total_force, dtype=float) / mass * dt
+def input_correction(force, mass, dt):
+    """Velocity correction of (27)-(28) for one axis: (1/2) (sum F / M) dt."""
+    return 0.5 * force / mass * dt
 
 
-def ground_corrections(r1, r2, obstacles: Iterable, k_rep: float, d_rep: float,
-                       mass: float, dt: float) -> Tuple[np.ndarray, np.ndarray]:
-    """Corrections (28) to u_1 and u_2 from G1, G2 and N obstacles.
+def obstacle_force(px, py, obstacles_x, obstacles_y, k_rep, d_rep):
+    """Sum of the forces (26) of N obstacles on the body at (px, py).
 
-    ``r1``, ``r2``: points R ahead of G1 and G2, ``[..., 2]``; ``obstacles``: a
-    sequence of obstacle positions, each broadcastable to ``[..., 2]``.
+    ``obstacles_x``, ``obstacles_y``: 1-D arrays of the obstacle positions (N may be 0).
     """
-    f1 = np.zeros(np.shape(r1))
-    f2 = repulsive_force(r2, r1, k_rep, d_rep)
-    for obstacle in obstacles:
-        f1 = f1 + repulsive_force(r1, obstacle, k_rep, d_rep)
-        f2 = f2 + repulsive_force(r2, obstacle, k_rep, d_rep)
-    return input_correction(f1, mass, dt), input_correction(f2, mass, dt)
+    fx = 0.0 * px
+    fy = 0.0 * py
+    for j in range(obstacles_x.shape[0]):
+        ax, ay = repulsive_force(px, py, obstacles_x[j], obstacles_y[j], k_rep, d_rep)
+        fx = fx + ax
+        fy = fy + ay
+    return fx, fy
+
+
+def g1_correction(r1x, r1y, obstacles_x, obstacles_y, k_rep, d_rep, mass, dt):
+    """Correction (28) to u_1: G1 has priority, so only the obstacles push it."""
+    fx, fy = obstacle_force(r1x, r1y, obstacles_x, obstacles_y, k_rep, d_rep)
+    return input_correction(fx, mass, dt), input_correction(fy, mass, dt)
+
+
+def g2_correction(r2x, r2y, r1x, r1y, obstacles_x, obstacles_y, k_rep, d_rep, mass, dt):
+    """Correction (27)-(28) to u_2: G2 is pushed by G1's point R and by the obstacles."""
+    fx, fy = repulsive_force(r2x, r2y, r1x, r1y, k_rep, d_rep)
+    ox, oy = obstacle_force(r2x, r2y, obstacles_x, obstacles_y, k_rep, d_rep)
+    return input_correction(fx + ox, mass, dt), input_correction(fy + oy, mass, dt)

@@ -8,12 +8,12 @@ Each agent uses only what hypotheses (a)-(e) give it:
 * both unicycles, the obstacles near them (d), with G1's priority over G2 (e).
 
 Positions are in the world frame {I} (ENU); the drone errors are formed in the
-FL-AIR frame {F} as (9) prescribes. All functions broadcast over leading axes,
-so the offline study runs them on batches and the nodes on single agents.
+FL-AIR frame {F} as (9) prescribes. Like :mod:`airground_formation.models`,
+every function is elementwise on components (floats or arrays) so that the
+controller nodes, the bag analysis and the compiled offline study share them.
 """
 
-from dataclasses import dataclass
-from typing import Iterable, Tuple
+from typing import NamedTuple, Tuple
 
 import numpy as np
 
@@ -21,17 +21,18 @@ from airground_formation import apf, models
 from airground_formation.gains import ControllerGains
 
 
-@dataclass(frozen=True)
-class FormationTarget:
-    """The desired formation: (x_A^d, y_A^d) in {I}, Delta_A1^d and Delta_12^d."""
+class FormationTarget(NamedTuple):
+    """The desired formation: (x_A^d, y_A^d) in {I}, Delta_A1^d and Delta_12^d (m)."""
 
-    drone_desired: Tuple[float, float]
-    delta_a1: Tuple[float, float]
-    delta_12: Tuple[float, float]
+    drone_x: float
+    drone_y: float
+    delta_a1_x: float
+    delta_a1_y: float
+    delta_12_x: float
+    delta_12_y: float
 
 
-@dataclass(frozen=True)
-class GroundLimits:
+class GroundLimits(NamedTuple):
     """Unicycle and APF constants of Section 4 (SI units)."""
 
     r: float = 0.18            # m, point ahead (2)
@@ -42,72 +43,85 @@ class GroundLimits:
     mass: float = 1.4          # kg, JetBot, (27)
 
 
-def drone_errors(drone_pos, drone_vel, target: FormationTarget):
-    """[e_Ax, de_Ax, e_Ay, de_Ay] of (9) from the drone's world position and velocity.
+def drone_feedback_matrix(gains: ControllerGains) -> np.ndarray:
+    """G = K_A C_A restricted to the drone's errors: u_A = G [e_Ax, de_Ax, e_Ay, de_Ay].
 
-    e_Ax = x_A^F - y_A^d with x_A^F = y_A (the frame swap of (6b)-(6c)), and
-    e_Ay = y_A^F - x_A^d with y_A^F = x_A; the rates are the velocities in {F}.
+    (24) with z_A = C_A e of (16a), or z'_A = C'_A e of (35).
     """
-    pos_f = models.world_to_flair(drone_pos)
-    vel_f = models.world_to_flair(drone_vel)
-    xd, yd = target.drone_desired
-    out = np.empty(np.shape(pos_f)[:-1] + (4,))
-    out[..., 0] = pos_f[..., 0] - yd
-    out[..., 1] = vel_f[..., 0]
-    out[..., 2] = pos_f[..., 1] - xd
-    out[..., 3] = vel_f[..., 1]
-    return out
+    return np.ascontiguousarray(gains.k_a @ gains.model.drone_measurement_matrix()[:, :4])
 
 
-def g1_errors(r1, drone_pos, target: FormationTarget):
-    """e_Delta_A1 of (10): (R point of G1 - drone) - Delta_A1^d, world frame."""
-    return np.asarray(r1, dtype=float) - np.asarray(drone_pos, dtype=float) - np.asarray(target.delta_a1)
+def drone_errors(x, y, vx, vy, target):
+    """(e_Ax, de_Ax, e_Ay, de_Ay) of (9) from the drone's world position and velocity.
 
-
-def g2_errors(r2, r1, target: FormationTarget):
-    """e_Delta_12 of (11): (R point of G2 - R point of G1) - Delta_12^d."""
-    return np.asarray(r2, dtype=float) - np.asarray(r1, dtype=float) - np.asarray(target.delta_12)
-
-
-def formation_state(drone_pos, drone_vel, r1, r2, target: FormationTarget):
-    """The full error state e of (12a), [..., 8]."""
-    return np.concatenate([drone_errors(drone_pos, drone_vel, target),
-                           g1_errors(r1, drone_pos, target),
-                           g2_errors(r2, r1, target)], axis=-1)
-
-
-def drone_attitude(e_drone, gains: ControllerGains):
-    """u_A = [phi, theta] = K_A z_A (24), z_A = C_A e from the drone's own errors."""
-    c_a = gains.model.drone_measurement_matrix()[:, :4]  # drone errors are e[0:4]
-    z_a = np.asarray(e_drone, dtype=float) @ c_a.T
-    return z_a @ gains.k_a.T
-
-
-def ground_velocity_input(z_i, k_i):
-    """u_i* = K_i z_i (24): the virtual input of (2) before APF corrections."""
-    return np.asarray(z_i, dtype=float) @ np.asarray(k_i).T
-
-
-def ground_commands(theta1, theta2, r1, r2, drone_pos, target: FormationTarget,
-                    gains: ControllerGains, limits: GroundLimits, obstacles: Iterable = (),
-                    apf_enabled: bool = True, disturbance=None):
-    """(v, omega) of G1 and G2: (24), the APF corrections (28), the FL inverse (2), clipping.
-
-    ``disturbance``: optional [..., 4] added to (u_1, u_2) before the FL inverse
-    (the d(k) of (15)). Returns ((v1, w1), (v2, w2), (u1, u2)).
+    e_Ax = x_A^F - y_A^d with x_A^F = y_A, and e_Ay = y_A^F - x_A^d with
+    y_A^F = x_A (the frame swap of (6b)-(6c)); the rates are the velocities in {F}.
     """
-    u1 = ground_velocity_input(g1_errors(r1, drone_pos, target), gains.k_1)
-    u2 = ground_velocity_input(g2_errors(r2, r1, target), gains.k_2)
-    if apf_enabled:
-        du1, du2 = apf.ground_corrections(r1, r2, list(obstacles), limits.k_rep, limits.d_rep,
-                                          limits.mass, gains.model.dt)
-        u1 = u1 + du1
-        u2 = u2 + du2
-    if disturbance is not None:
-        u1 = u1 + disturbance[..., 0:2]
-        u2 = u2 + disturbance[..., 2:4]
-    cmd1 = models.unicycle_command(theta1, u1[..., 0], u1[..., 1], limits.r, limits.v_max,
-                                   limits.omega_max)
-    cmd2 = models.unicycle_command(theta2, u2[..., 0], u2[..., 1], limits.r, limits.v_max,
-                                   limits.omega_max)
-    return cmd1, cmd2, (u1, u2)
+    x_f, y_f = models.world_to_flair(x, y)
+    vx_f, vy_f = models.world_to_flair(vx, vy)
+    return x_f - target.drone_y, vx_f, y_f - target.drone_x, vy_f
+
+
+def g1_errors(r1x, r1y, drone_x, drone_y, target):
+    """e_Delta_A1 of (10): (point R of G1 - drone) - Delta_A1^d, world frame."""
+    return r1x - drone_x - target.delta_a1_x, r1y - drone_y - target.delta_a1_y
+
+
+def g2_errors(r2x, r2y, r1x, r1y, target):
+    """e_Delta_12 of (11): (point R of G2 - point R of G1) - Delta_12^d."""
+    return r2x - r1x - target.delta_12_x, r2y - r1y - target.delta_12_y
+
+
+def drone_attitude(e_ax, de_ax, e_ay, de_ay, feedback):
+    """u_A = (phi, theta) = K_A z_A (24); ``feedback`` from :func:`drone_feedback_matrix`."""
+    f = feedback
+    phi = f[0, 0] * e_ax + f[0, 1] * de_ax + f[0, 2] * e_ay + f[0, 3] * de_ay
+    theta = f[1, 0] * e_ax + f[1, 1] * de_ax + f[1, 2] * e_ay + f[1, 3] * de_ay
+    return phi, theta
+
+
+def ground_velocity_input(z_x, z_y, k):
+    """u_i* = K_i z_i (24): the virtual input of (2) before the APF corrections."""
+    return k[0, 0] * z_x + k[0, 1] * z_y, k[1, 0] * z_x + k[1, 1] * z_y
+
+
+def ground_command(theta, z_x, z_y, k, c_x, c_y, d_x, d_y, limits):
+    """u = K_i z_i (24) + APF correction c (27)-(28) + disturbance d (15), then the FL
+    inverse (2) and the clipping of Section 4. Returns (v, omega, u_x, u_y)."""
+    ux, uy = ground_velocity_input(z_x, z_y, k)
+    ux = ux + c_x + d_x
+    uy = uy + c_y + d_y
+    v, omega = models.unicycle_command(theta, ux, uy, limits.r, limits.v_max, limits.omega_max)
+    return v, omega, ux, uy
+
+
+def g1_command(theta1, r1x, r1y, drone_x, drone_y, target, k_1, obstacles_x, obstacles_y,
+               limits, dt, apf_enabled, d_x, d_y):
+    """G1's command from z_1 (10) and the obstacles only (hypothesis e).
+
+    (d_x, d_y) is the input disturbance of (15) (zero outside the offline study).
+    Returns (v, omega, u_x, u_y).
+    """
+    zx, zy = g1_errors(r1x, r1y, drone_x, drone_y, target)
+    cx, cy = apf.g1_correction(r1x, r1y, obstacles_x, obstacles_y, limits.k_rep, limits.d_rep,
+                               limits.mass, dt)
+    if not apf_enabled:
+        cx, cy = 0.0 * cx, 0.0 * cy
+    return ground_command(theta1, zx, zy, k_1, cx, cy, d_x, d_y, limits)
+
+
+def g2_command(theta2, r2x, r2y, r1x, r1y, target, k_2, obstacles_x, obstacles_y,
+               limits, dt, apf_enabled, d_x, d_y):
+    """G2's command from z_2 (11), pushed by G1's point R and the obstacles."""
+    zx, zy = g2_errors(r2x, r2y, r1x, r1y, target)
+    cx, cy = apf.g2_correction(r2x, r2y, r1x, r1y, obstacles_x, obstacles_y, limits.k_rep,
+                               limits.d_rep, limits.mass, dt)
+    if not apf_enabled:
+        cx, cy = 0.0 * cx, 0.0 * cy
+    return ground_command(theta2, zx, zy, k_2, cx, cy, d_x, d_y, limits)
+
+
+def obstacle_arrays(obstacles) -> Tuple[np.ndarray, np.ndarray]:
+    """Obstacle positions [[x, y], ...] as the two 1-D arrays the APF functions take."""
+    arr = np.asarray(obstacles, dtype=float).reshape(-1, 2)
+    return np.ascontiguousarray(arr[:, 0]), np.ascontiguousarray(arr[:, 1])

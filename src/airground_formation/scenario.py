@@ -99,7 +99,7 @@ def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Sce
     return Scenario(name=name, duration=duration, epsilon=epsilon,
                     drone_start=_tuple(drone_start), g1_start=_tuple(starts[0]),
                     g2_start=_tuple(starts[1]),
-                    target=FormationTarget(_tuple(desired), _tuple(delta_a1), _tuple(delta_12)),
+                    target=FormationTarget(*(_tuple(desired) + _tuple(delta_a1) + _tuple(delta_12))),
                     obstacles=obstacles, gains_path=os.path.normpath(gains_path),
                     description=description, source=source)
 

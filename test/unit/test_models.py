@@ -16,10 +16,9 @@ R = 0.18
                                          (math.pi, 0.0, 0.3)])
 def test_fl_inverse_moves_the_point_ahead_with_the_virtual_input(theta, ux, uy):
     v, omega = models.feedback_linearization_inverse(theta, ux, uy, R)
-    state = np.array([0.3, -0.4, theta])
     h = 1e-6
-    p0 = models.point_ahead(state, R)
-    p1 = models.point_ahead(models.unicycle_step(state, v, omega, h), R)
+    p0 = np.array(models.point_ahead(0.3, -0.4, theta, R))
+    p1 = np.array(models.point_ahead(*models.unicycle_step(0.3, -0.4, theta, v, omega, h), R))
     np.testing.assert_allclose((p1 - p0) / h, [ux, uy], atol=1e-5)
 
 
@@ -38,9 +37,9 @@ def test_clipping_is_per_channel_and_safe():
     assert (v, w) == (0.5, 0.5)
 
 
-def test_fl_inverse_rejects_nonpositive_r():
-    with pytest.raises(ValueError):
-        models.feedback_linearization_inverse(0.0, 1.0, 0.0, 0.0)
+def test_unicycle_step_wraps_heading():
+    x, y, th = models.unicycle_step(0.0, 0.0, math.pi - 0.01, 0.0, 1.0, 0.02)
+    assert -math.pi <= th < -math.pi + 0.02
 
 
 def test_full_drone_model_reduces_to_small_angle_model():
@@ -60,9 +59,8 @@ def test_full_drone_model_reduces_to_small_angle_model():
 
 
 def test_frame_swap_is_an_involution():
-    xy = np.array([[1.0, 2.0], [-3.0, 0.5]])
-    np.testing.assert_array_equal(models.world_to_flair(xy), [[2.0, 1.0], [0.5, -3.0]])
-    np.testing.assert_array_equal(models.flair_to_world(models.world_to_flair(xy)), xy)
+    assert models.world_to_flair(1.0, 2.0) == (2.0, 1.0)
+    assert models.flair_to_world(*models.world_to_flair(-3.0, 0.5)) == (-3.0, 0.5)
 
 
 def test_error_system_structure():
@@ -89,32 +87,44 @@ K_REP, D_REP, MASS, DT = 700.0, 5 * R, 1.4, 0.02
 
 def test_apf_magnitude_and_direction():
     d = 0.5
-    f = apf.repulsive_force([0.0, 0.0], [0.0, d], K_REP, D_REP)
+    fx, fy = apf.repulsive_force(0.0, 0.0, 0.0, d, K_REP, D_REP)
     expected = K_REP / D_REP ** 2 * (1 / d - 1 / D_REP)
-    assert f[0] == pytest.approx(0.0)
-    assert f[1] == pytest.approx(-expected)  # away from the source, which is at +y
-    diag = apf.repulsive_force([1.0, 1.0], [0.8, 0.8], K_REP, D_REP)
-    assert diag[0] > 0 and diag[1] > 0 and diag[0] == pytest.approx(diag[1])
+    assert fx == pytest.approx(0.0)
+    assert fy == pytest.approx(-expected)  # away from the source, which is at +y
+    dx, dy = apf.repulsive_force(1.0, 1.0, 0.8, 0.8, K_REP, D_REP)
+    assert dx > 0 and dy > 0 and dx == pytest.approx(dy)
+    assert math.hypot(dx, dy) == pytest.approx(apf.repulsion_magnitude(math.hypot(0.2, 0.2),
+                                                                       K_REP, D_REP))
 
 
 @pytest.mark.parametrize("d", [D_REP, D_REP + 1e-9, 2.0, 100.0])
 def test_apf_is_zero_at_and_beyond_d_rep(d):
-    np.testing.assert_array_equal(apf.repulsive_force([0.0, 0.0], [d, 0.0], K_REP, D_REP), [0, 0])
+    assert apf.repulsive_force(0.0, 0.0, d, 0.0, K_REP, D_REP) == (0.0, 0.0)
 
 
-def test_apf_is_finite_for_coincident_points():
-    f = apf.repulsive_force([1.0, 1.0], [1.0, 1.0], K_REP, D_REP)
-    assert np.all(np.isfinite(f)) and f[0] > 0
+def test_apf_is_finite_for_close_points():
+    fx, fy = apf.repulsive_force(1.0, 1.0, 1.0 - 1e-9, 1.0, K_REP, D_REP)
+    assert np.isfinite(fx) and fx > 0 and fy == 0.0
+
+
+def test_apf_works_on_arrays():
+    fx, fy = apf.repulsive_force(np.array([0.0, 0.0]), np.zeros(2), np.array([0.3, 2.0]),
+                                 np.zeros(2), K_REP, D_REP)
+    assert fx[0] < 0 and fx[1] == 0.0 and np.all(fy == 0.0)
 
 
 def test_ground_corrections_respect_priority():
-    r1, r2 = np.array([0.0, 0.0]), np.array([0.3, 0.0])
-    du1, du2 = apf.ground_corrections(r1, r2, [], K_REP, D_REP, MASS, DT)
-    np.testing.assert_array_equal(du1, [0.0, 0.0])  # G1 ignores G2 (hypothesis e)
+    none = np.zeros(0)
+    du1 = apf.g1_correction(0.0, 0.0, none, none, K_REP, D_REP, MASS, DT)
+    assert du1 == (0.0, 0.0)  # no obstacle: G1 is not pushed, even by G2 (hypothesis e)
+    du2 = apf.g2_correction(0.3, 0.0, 0.0, 0.0, none, none, K_REP, D_REP, MASS, DT)
     f = K_REP / D_REP ** 2 * (1 / 0.3 - 1 / D_REP)
     np.testing.assert_allclose(du2, [0.5 * f / MASS * DT, 0.0])
-    du1, du2 = apf.ground_corrections(r1, r2, [np.array([-0.2, 0.0])], K_REP, D_REP, MASS, DT)
+    obs_x, obs_y = np.array([-0.2]), np.array([0.0])
+    du1 = apf.g1_correction(0.0, 0.0, obs_x, obs_y, K_REP, D_REP, MASS, DT)
     assert du1[0] > 0  # the obstacle at -x pushes G1 towards +x
+    du2b = apf.g2_correction(0.3, 0.0, 0.0, 0.0, obs_x, obs_y, K_REP, D_REP, MASS, DT)
+    assert du2b[0] > du2[0]  # G1 and the obstacle add up on G2
 
 
 # --- t-bar (33) ----------------------------------------------------------------------------

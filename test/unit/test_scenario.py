@@ -23,7 +23,7 @@ def test_good_scenario_parses(tmp_path):
     sc = load_scenario(str(path))
     assert sc.name == "t" and sc.duration == 60.0
     assert sc.g2_start == (1.0, -2.0, 1.57)
-    assert sc.target.delta_a1 == (-0.5, -1.0)
+    assert (sc.target.delta_a1_x, sc.target.delta_a1_y) == (-0.5, -1.0)
     assert sc.obstacles == ((0.0, -0.5),)
     assert sc.gains_path.endswith("gains_simulation.yaml")
 
