@@ -8,18 +8,22 @@ pushed by G1 and by the obstacles. Functions are elementwise on components
 
 import numpy as np
 
+from airground_formation.compiled import elementwise
+
 #: Distances (m) are evaluated no closer than this, so a force is always finite.
 #: Two points closer than this get a force of at most the magnitude there; two
 #: exactly coincident points, which have no direction, get none.
 MIN_DISTANCE = 1e-3
 
 
+@elementwise
 def repulsion_magnitude(distance, k_rep, d_rep):
     """|F| of (26): (k_rep / d_rep^2) (1/d - 1/d_rep) for d < d_rep, else 0."""
     d = np.maximum(distance, MIN_DISTANCE)
     return (k_rep / d_rep ** 2) * (1.0 / d - 1.0 / d_rep) * (d < d_rep)
 
 
+@elementwise
 def repulsive_force(px, py, sx, sy, k_rep, d_rep):
     """Force (26) on the body at (px, py) from the one at (sx, sy).
 
@@ -33,11 +37,13 @@ def repulsive_force(px, py, sx, sy, k_rep, d_rep):
     return scale * dx, scale * dy
 
 
+@elementwise
 def input_correction(force, mass, dt):
     """Velocity correction of (27)-(28) for one axis: (1/2) (sum F / M) dt."""
     return 0.5 * force / mass * dt
 
 
+@elementwise
 def obstacle_force(px, py, obstacles_x, obstacles_y, k_rep, d_rep):
     """Sum of the forces (26) of N obstacles on the body at (px, py).
 
@@ -52,12 +58,14 @@ def obstacle_force(px, py, obstacles_x, obstacles_y, k_rep, d_rep):
     return fx, fy
 
 
+@elementwise
 def g1_correction(r1x, r1y, obstacles_x, obstacles_y, k_rep, d_rep, mass, dt):
     """Correction (28) to u_1: G1 has priority, so only the obstacles push it."""
     fx, fy = obstacle_force(r1x, r1y, obstacles_x, obstacles_y, k_rep, d_rep)
     return input_correction(fx, mass, dt), input_correction(fy, mass, dt)
 
 
+@elementwise
 def g2_correction(r2x, r2y, r1x, r1y, obstacles_x, obstacles_y, k_rep, d_rep, mass, dt):
     """Correction (27)-(28) to u_2: G2 is pushed by G1's point R and by the obstacles."""
     fx, fy = repulsive_force(r2x, r2y, r1x, r1y, k_rep, d_rep)

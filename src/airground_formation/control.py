@@ -18,6 +18,7 @@ from typing import NamedTuple, Tuple
 import numpy as np
 
 from airground_formation import apf, models
+from airground_formation.compiled import elementwise
 from airground_formation.gains import ControllerGains
 
 
@@ -51,6 +52,7 @@ def drone_feedback_matrix(gains: ControllerGains) -> np.ndarray:
     return np.ascontiguousarray(gains.k_a @ gains.model.drone_measurement_matrix()[:, :4])
 
 
+@elementwise
 def drone_errors(x, y, vx, vy, target):
     """(e_Ax, de_Ax, e_Ay, de_Ay) of (9) from the drone's world position and velocity.
 
@@ -62,16 +64,19 @@ def drone_errors(x, y, vx, vy, target):
     return x_f - target.drone_y, vx_f, y_f - target.drone_x, vy_f
 
 
+@elementwise
 def g1_errors(r1x, r1y, drone_x, drone_y, target):
     """e_Delta_A1 of (10): (point R of G1 - drone) - Delta_A1^d, world frame."""
     return r1x - drone_x - target.delta_a1_x, r1y - drone_y - target.delta_a1_y
 
 
+@elementwise
 def g2_errors(r2x, r2y, r1x, r1y, target):
     """e_Delta_12 of (11): (point R of G2 - point R of G1) - Delta_12^d."""
     return r2x - r1x - target.delta_12_x, r2y - r1y - target.delta_12_y
 
 
+@elementwise
 def drone_attitude(e_ax, de_ax, e_ay, de_ay, feedback):
     """u_A = (phi, theta) = K_A z_A (24); ``feedback`` from :func:`drone_feedback_matrix`."""
     f = feedback
@@ -80,11 +85,13 @@ def drone_attitude(e_ax, de_ax, e_ay, de_ay, feedback):
     return phi, theta
 
 
+@elementwise
 def ground_velocity_input(z_x, z_y, k):
     """u_i* = K_i z_i (24): the virtual input of (2) before the APF corrections."""
     return k[0, 0] * z_x + k[0, 1] * z_y, k[1, 0] * z_x + k[1, 1] * z_y
 
 
+@elementwise
 def ground_command(theta, z_x, z_y, k, c_x, c_y, d_x, d_y, limits):
     """u = K_i z_i (24) + APF correction c (27)-(28) + disturbance d (15), then the FL
     inverse (2) and the clipping of Section 4. Returns (v, omega, u_x, u_y)."""
@@ -95,6 +102,7 @@ def ground_command(theta, z_x, z_y, k, c_x, c_y, d_x, d_y, limits):
     return v, omega, ux, uy
 
 
+@elementwise
 def g1_command(theta1, r1x, r1y, drone_x, drone_y, target, k_1, obstacles_x, obstacles_y,
                limits, dt, apf_enabled, d_x, d_y):
     """G1's command from z_1 (10) and the obstacles only (hypothesis e).
@@ -110,6 +118,7 @@ def g1_command(theta1, r1x, r1y, drone_x, drone_y, target, k_1, obstacles_x, obs
     return ground_command(theta1, zx, zy, k_1, cx, cy, d_x, d_y, limits)
 
 
+@elementwise
 def g2_command(theta2, r2x, r2y, r1x, r1y, target, k_2, obstacles_x, obstacles_y,
                limits, dt, apf_enabled, d_x, d_y):
     """G2's command from z_2 (11), pushed by G1's point R and the obstacles."""

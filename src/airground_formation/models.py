@@ -15,15 +15,19 @@ whose horizontal axes are swapped with respect to {I}: x^F = y^I, y^F = x^I
 
 import numpy as np
 
+from airground_formation.compiled import elementwise
+
 #: Gravity used by the paper, m/s^2.
 GRAVITY = 9.81
 
 
+@elementwise
 def wrap_angle(angle):
     """Wrap an angle to [-pi, pi)."""
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
+@elementwise
 def unicycle_step(x, y, theta, v, omega, dt):
     """One explicit Euler step of the unicycle kinematics (1).
 
@@ -34,11 +38,13 @@ def unicycle_step(x, y, theta, v, omega, dt):
             wrap_angle(theta + dt * omega))
 
 
+@elementwise
 def point_ahead(x, y, theta, r):
     """The point R ahead of the centre of rotation (2): (x + R cos th, y + R sin th)."""
     return x + r * np.cos(theta), y + r * np.sin(theta)
 
 
+@elementwise
 def feedback_linearization_inverse(theta, u_x, u_y, r):
     """Inverse of the point-R feedback linearisation (2).
 
@@ -51,6 +57,7 @@ def feedback_linearization_inverse(theta, u_x, u_y, r):
     return c * u_x + s * u_y, (-s * u_x + c * u_y) / r
 
 
+@elementwise
 def clip_unicycle_command(v, omega, v_max, omega_max):
     """Saturate v and omega each on its own: |v| <= v_max, |omega| <= omega_max.
 
@@ -63,22 +70,26 @@ def clip_unicycle_command(v, omega, v_max, omega_max):
             np.minimum(np.maximum(omega, -omega_max), omega_max))
 
 
+@elementwise
 def unicycle_command(theta, u_x, u_y, r, v_max, omega_max):
     """Virtual input (u_x, u_y) of (2) to clipped unicycle inputs (v, omega)."""
     v, omega = feedback_linearization_inverse(theta, u_x, u_y, r)
     return clip_unicycle_command(v, omega, v_max, omega_max)
 
 
+@elementwise
 def drone_acceleration_small_angle(phi, theta, g):
     """Linearised drone dynamics (5) in {F}: (ddx^F, ddy^F) = (-g theta, g phi)."""
     return -g * theta, g * phi
 
 
+@elementwise
 def z_controller_thrust(phi, theta, r1, mass, g):
     """Z-controller (4): T = (r_1 + m g) / (cos phi cos theta)."""
     return (r1 + mass * g) / (np.cos(phi) * np.cos(theta))
 
 
+@elementwise
 def drone_acceleration_full(phi, theta, thrust, mass, g):
     """Translational dynamics (3) in {F}: returns (ddx^F, ddy^F, ddz^F).
 
@@ -91,11 +102,13 @@ def drone_acceleration_full(phi, theta, thrust, mass, g):
     return ddx, ddy, ddz
 
 
+@elementwise
 def world_to_flair(x, y):
     """World {I} horizontal coordinates to the FL-AIR frame {F}: (x^F, y^F) = (y^I, x^I)."""
     return y, x
 
 
+@elementwise
 def flair_to_world(x_f, y_f):
     """FL-AIR frame {F} to world {I}; the swap is its own inverse."""
     return y_f, x_f

@@ -1,0 +1,297 @@
+"""The offline study of Section 4: the fleet in closed loop, one run or a batch.
+
+Modelling choices follow design.md section 3, so that results compare across
+tools: plant and controller share the step dt; explicit Euler with a
+zero-order hold on the inputs; the drone model (5) from rest (or the full
+model (3)-(4) on request); unicycles (1) driven through the FL inverse and
+clipping; APF between points R; the collision test on the centres of rotation;
+the disturbance d(k) of (15) added to u before the FL inverse, from one seeded
+generator per run.
+
+The per-step loop (:func:`_run_kernel`) calls the same control-law functions
+the controller nodes call (:mod:`airground_formation.control`); with numba
+installed it is compiled together with them, otherwise it runs as Python.
+Batches are processed in chunks of runs, so memory does not grow with the
+number of runs when trajectories are not asked for.
+"""
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Dict, List, Optional
+
+import numpy as np
+
+from airground_formation import control, models
+from airground_formation.compiled import elementwise, python_version_of
+from airground_formation.control import FormationTarget, GroundLimits
+from airground_formation.errors import ConfigError
+from airground_formation.gains import ControllerGains, load_controller_gains
+from airground_formation.scenario import Scenario
+from airground_formation.settling import settling_index
+
+MODES = ("ideal", "no_apf", "disturbed")
+
+#: Columns of a trajectory array (one row per sample).
+TRAJECTORY_COLUMNS = ("drone_x", "drone_y", "drone_vx", "drone_vy",
+                      "g1_x", "g1_y", "g1_theta", "g2_x", "g2_y", "g2_theta",
+                      "phi", "theta", "g1_v", "g1_omega", "g2_v", "g2_omega")
+
+#: The six errors of (33), in its order: columns of an error series.
+ERROR_COLUMNS = ("e_ax", "e_ay", "e_da1x", "e_da1y", "e_d12x", "e_d12y")
+
+
+@dataclass(frozen=True)
+class PhysicalParams:
+    """Constants of Section 4 and of the AR.Drone 2.0 (SI units)."""
+
+    d_safe: float = 0.13            # m, Fig. 5: collision when centres are within 2 d_Safe
+    drone_mass: float = 0.42        # kg, AR.Drone 2.0 with the indoor hull
+    disturbance_variance: float = 0.1   # Sigma = 0.1 I_6 of Section 4
+
+
+@dataclass(frozen=True)
+class SimulationSetup:
+    """Everything a run needs besides its seed."""
+
+    scenario: Scenario
+    gains: ControllerGains
+    mode: str = "ideal"
+    limits: GroundLimits = GroundLimits()
+    params: PhysicalParams = PhysicalParams()
+    full_drone_model: bool = False
+
+    def __post_init__(self) -> None:
+        if self.mode not in MODES:
+            raise ConfigError("mode", "must be one of {}, got {!r}".format(", ".join(MODES),
+                                                                         self.mode))
+
+    @property
+    def dt(self) -> float:
+        return self.gains.model.dt
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.scenario.duration / self.dt))
+
+
+def make_setup(scenario: Scenario, mode: str = "ideal", gains_path: Optional[str] = None,
+               disturbance_variance: Optional[float] = None) -> SimulationSetup:
+    """A setup from a scenario, with its gains file (or ``gains_path``) and a mode."""
+    gains = load_controller_gains(gains_path or scenario.gains_path)
+    params = PhysicalParams()
+    if disturbance_variance is not None:
+        if not (math.isfinite(disturbance_variance) and disturbance_variance >= 0):
+            raise ConfigError("disturbance_variance", "must be finite and >= 0, got {!r}".format(
+                disturbance_variance))
+        params = PhysicalParams(disturbance_variance=disturbance_variance)
+    limits = GroundLimits(r=gains.model.r, d_rep=5.0 * gains.model.r)
+    return SimulationSetup(scenario=scenario, gains=gains, mode=mode, limits=limits, params=params)
+
+
+@elementwise
+def _run_kernel(x0, noise, n_steps, dt, g, feedback, k_1, k_2, target, limits, obs_x, obs_y,
+                apf_enabled, halt_on_collision, collision_distance, full_drone, drone_mass,
+                errors_out, d12_out, traj_out):
+    """Step the fleet for each run of the batch; see the module docstring.
+
+    x0[n] = (drone x, y, vx, vy, g1 x, y, theta, g2 x, y, theta), world frame.
+    noise: [N, n_steps, 6] input disturbances, or [N, 0, 6] for none.
+    errors_out: [N, n_steps + 1, 6]; d12_out: [N, n_steps + 1]; traj_out:
+    [N or 0, n_steps + 1, 16] (columns TRAJECTORY_COLUMNS).
+    """
+    n_runs = x0.shape[0]
+    noisy = noise.shape[1] > 0
+    record = traj_out.shape[0] > 0
+    r = limits.r
+    for n in range(n_runs):
+        ax, ay, avx, avy = x0[n, 0], x0[n, 1], x0[n, 2], x0[n, 3]
+        x1, y1, th1 = x0[n, 4], x0[n, 5], x0[n, 6]
+        x2, y2, th2 = x0[n, 7], x0[n, 8], x0[n, 9]
+        halted = False
+        for k in range(n_steps + 1):
+            # Measurements and the six errors of (33) at sample k.
+            r1x, r1y = models.point_ahead(x1, y1, th1, r)
+            r2x, r2y = models.point_ahead(x2, y2, th2, r)
+            e_ax, de_ax, e_ay, de_ay = control.drone_errors(ax, ay, avx, avy, target)
+            e_1x, e_1y = control.g1_errors(r1x, r1y, ax, ay, target)
+            e_2x, e_2y = control.g2_errors(r2x, r2y, r1x, r1y, target)
+            errors_out[n, k, 0] = e_ax
+            errors_out[n, k, 1] = e_ay
+            errors_out[n, k, 2] = e_1x
+            errors_out[n, k, 3] = e_1y
+            errors_out[n, k, 4] = e_2x
+            errors_out[n, k, 5] = e_2y
+            d12 = math.hypot(x2 - x1, y2 - y1)
+            d12_out[n, k] = d12
+            if halt_on_collision and d12 <= collision_distance:
+                halted = True
+            # Controls (24) with APF (28), FL inverse (2) and clipping.
+            d = noise[n, min(k, n_steps - 1)] if noisy else np.zeros(6)
+            phi, theta = control.drone_attitude(e_ax, de_ax, e_ay, de_ay, feedback)
+            phi = phi + d[0]
+            theta = theta + d[1]
+            v1, w1, _, _ = control.g1_command(th1, r1x, r1y, ax, ay, target, k_1, obs_x, obs_y,
+                                              limits, dt, apf_enabled, d[2], d[3])
+            v2, w2, _, _ = control.g2_command(th2, r2x, r2y, r1x, r1y, target, k_2, obs_x,
+                                              obs_y, limits, dt, apf_enabled, d[4], d[5])
+            if halted:
+                v1, w1, v2, w2 = 0.0, 0.0, 0.0, 0.0
+            if record:
+                row = traj_out[n, k]
+                row[0], row[1], row[2], row[3] = ax, ay, avx, avy
+                row[4], row[5], row[6] = x1, y1, th1
+                row[7], row[8], row[9] = x2, y2, th2
+                row[10], row[11] = phi, theta
+                row[12], row[13], row[14], row[15] = v1, w1, v2, w2
+            if k == n_steps:
+                break
+            # Plant: explicit Euler with the inputs held over the step.
+            if full_drone:
+                thrust = models.z_controller_thrust(phi, theta, 0.0, drone_mass, g)
+                acc_xf, acc_yf, _ = models.drone_acceleration_full(phi, theta, thrust,
+                                                                   drone_mass, g)
+            else:
+                acc_xf, acc_yf = models.drone_acceleration_small_angle(phi, theta, g)
+            acc_x, acc_y = models.flair_to_world(acc_xf, acc_yf)
+            ax, ay = ax + dt * avx, ay + dt * avy
+            avx, avy = avx + dt * acc_x, avy + dt * acc_y
+            x1, y1, th1 = models.unicycle_step(x1, y1, th1, v1, w1, dt)
+            x2, y2, th2 = models.unicycle_step(x2, y2, th2, v2, w2, dt)
+
+
+def initial_state(scenario: Scenario) -> np.ndarray:
+    """x0 of the kernel for a scenario: the drone at rest (design.md section 3)."""
+    return np.array([scenario.drone_start[0], scenario.drone_start[1], 0.0, 0.0]
+                    + list(scenario.g1_start) + list(scenario.g2_start), dtype=float)
+
+
+def disturbance(seed: int, n_steps: int, variance: float) -> np.ndarray:
+    """d(k) ~ N(0, variance I_6) for one run, from its own seeded generator."""
+    rng = np.random.default_rng(seed)
+    return rng.normal(0.0, math.sqrt(variance), size=(n_steps, 6))
+
+
+@dataclass
+class RunResult:
+    """What one run gives: the figures of Section 4 and, optionally, its series."""
+
+    seed: Optional[int]
+    t_bar: Optional[float]
+    t_bar_1: Optional[float]
+    t_bar_2: Optional[float]
+    collided: bool
+    first_collision_time: Optional[float]
+    min_center_distance_12: float
+    final_errors: List[float]
+    times: Optional[np.ndarray] = None
+    errors: Optional[np.ndarray] = None
+    center_distance_12: Optional[np.ndarray] = None
+    trajectory: Optional[np.ndarray] = None
+
+    @property
+    def formation_reached(self) -> bool:
+        return self.t_bar is not None
+
+    def as_dict(self) -> Dict[str, object]:
+        return {"seed": self.seed, "t_bar": self.t_bar, "t_bar_1": self.t_bar_1,
+                "t_bar_2": self.t_bar_2, "formation_reached": self.formation_reached,
+                "collided": self.collided, "first_collision_time": self.first_collision_time,
+                "min_center_distance_12": self.min_center_distance_12,
+                "final_errors": self.final_errors}
+
+
+def _opt_time(times: np.ndarray, index: int) -> Optional[float]:
+    return None if index < 0 else float(times[index])
+
+
+def summarize_series(times: np.ndarray, errors: np.ndarray, d12: np.ndarray, eps: float,
+                     collision_distance: float, seeds) -> List[RunResult]:
+    """t-bar (33), t-bar_1, t-bar_2 and collisions of a batch of error series."""
+    idx_all = np.atleast_1d(settling_index(errors, eps))
+    idx_1 = np.atleast_1d(settling_index(errors[..., 2:4], eps))
+    idx_2 = np.atleast_1d(settling_index(errors[..., 4:6], eps))
+    below = d12 <= collision_distance
+    results = []
+    for n in range(errors.shape[0]):
+        hits = np.flatnonzero(below[n])
+        results.append(RunResult(
+            seed=seeds[n], t_bar=_opt_time(times, int(idx_all[n])),
+            t_bar_1=_opt_time(times, int(idx_1[n])), t_bar_2=_opt_time(times, int(idx_2[n])),
+            collided=bool(hits.size), first_collision_time=float(times[hits[0]]) if hits.size else None,
+            min_center_distance_12=float(d12[n].min()),
+            final_errors=[float(x) for x in errors[n, -1]]))
+    return results
+
+
+def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None,
+             keep_series: bool = False, chunk: int = 64,
+             progress: Optional[Callable[[int, int], None]] = None,
+             kernel=None) -> List[RunResult]:
+    """Run the scenario once per seed (``[None]``: one run; seeds matter only when disturbed).
+
+    ``keep_series`` keeps the time series and trajectories of every run
+    (memory grows with the number of runs); without it only the summaries are
+    kept and the batch is processed ``chunk`` runs at a time. ``kernel``
+    replaces the stepping loop (the benchmark passes the plain-Python one).
+    """
+    seeds = [None] if seeds is None else list(seeds)
+    n_steps = setup.n_steps
+    if n_steps < 1:
+        raise ConfigError("duration", "shorter than one step of {} s".format(setup.dt))
+    dt = setup.dt
+    disturbed = setup.mode == "disturbed" and setup.params.disturbance_variance > 0
+    if disturbed and any(s is None for s in seeds):
+        raise ConfigError("seed", "a disturbed run needs a seed")
+    sc = setup.scenario
+    obs_x, obs_y = control.obstacle_arrays(sc.obstacles)
+    feedback = control.drone_feedback_matrix(setup.gains)
+    k_1 = np.ascontiguousarray(setup.gains.k_1)
+    k_2 = np.ascontiguousarray(setup.gains.k_2)
+    x_init = initial_state(sc)
+    times = np.arange(n_steps + 1) * dt
+    collision_distance = 2.0 * setup.params.d_safe
+    run = kernel or _run_kernel
+    results = []  # type: List[RunResult]
+    for start in range(0, len(seeds), chunk):
+        part = seeds[start:start + chunk]
+        m = len(part)
+        x0 = np.tile(x_init, (m, 1))
+        if disturbed:
+            noise = np.stack([disturbance(s, n_steps, setup.params.disturbance_variance)
+                              for s in part])
+        else:
+            noise = np.zeros((m, 0, 6))
+        errors = np.empty((m, n_steps + 1, 6))
+        d12 = np.empty((m, n_steps + 1))
+        traj = np.empty((m if keep_series else 0, n_steps + 1, len(TRAJECTORY_COLUMNS)))
+        run(x0, noise, n_steps, dt, setup.gains.model.g, feedback, k_1, k_2, sc.target,
+            setup.limits, obs_x, obs_y, setup.mode != "no_apf", setup.mode == "no_apf",
+            collision_distance, setup.full_drone_model, setup.params.drone_mass,
+            errors, d12, traj)
+        chunk_results = summarize_series(times, errors, d12, sc.epsilon, collision_distance, part)
+        if keep_series:
+            for n, res in enumerate(chunk_results):
+                res.times, res.errors, res.center_distance_12 = times, errors[n], d12[n]
+                res.trajectory = traj[n]
+        results.extend(chunk_results)
+        if progress is not None:
+            progress(start + m, len(seeds))
+    return results
+
+
+def plain_python_kernel():
+    """The stepping loop as plain Python over the same library functions (benchmarks)."""
+    return python_version_of(_run_kernel)
+
+
+def batch_summary(results: List[RunResult]) -> Dict[str, object]:
+    """Summary of a Monte Carlo batch: t-bar statistics, collisions, unsettled runs."""
+    t = np.array([r.t_bar for r in results if r.t_bar is not None], dtype=float)
+    out = {"runs": len(results), "collided": sum(r.collided for r in results),
+           "never_settled": sum(r.t_bar is None for r in results)}  # type: Dict[str, object]
+    if t.size:
+        out.update({"t_bar_mean": float(t.mean()), "t_bar_median": float(np.median(t)),
+                    "t_bar_p95": float(np.percentile(t, 95))})
+    else:
+        out.update({"t_bar_mean": None, "t_bar_median": None, "t_bar_p95": None})
+    return out
