@@ -49,7 +49,7 @@ def main() -> int:
                   cfg, cmd_med, min(walls), max(walls), "met" if cmd_med < 2.0 else "MISSED",
                   solve_med, min(solves), max(solves), "met" if solve_med < 0.2 else "MISSED"))
     print("bench_gains: targets {}".format("met" if ok else "MISSED"))
-    return 0
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ gains' (README, section 'gains'); with --published the config's published
 gains are evaluated. Either way the report gives the worst-case cost gamma of
 the gains, the optimum gamma*, the closed-loop eigenvalues and the spectral
 radius. Exit status: 0 on success (a synthesised gain is always Schur-stable),
-2 on a bad config or a failed synthesis.
+2 on a bad config or a failed synthesis, 3 on an internal error.
 
 examples:
   %(prog)s --config config/gains_simulation.yaml --published
@@ -57,9 +57,20 @@ def _gains_text(report, config_path: str) -> str:
     return "\n".join(lines)
 
 
+PLOT_FORMATS = (".png", ".pdf", ".svg")
+
+
+def check_plot_path(path: Optional[str]) -> None:
+    """Refuse a figure name matplotlib would not write, before any long work."""
+    if path and os.path.splitext(path)[1].lower() not in PLOT_FORMATS:
+        raise AirGroundError("--plot {}: the file name must end in {}".format(
+            path, ", ".join(PLOT_FORMATS)))
+
+
 def cmd_gains(args: argparse.Namespace) -> int:
     from airground_formation.gains import gains_file_text, load_gains_config
     from airground_formation.synthesis import evaluate_gains, synthesize_gains
+    check_plot_path(args.plot)
     config = load_gains_config(args.config)
     if args.published:
         if config.published is None:
@@ -128,3 +139,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     except OSError as exc:
         print("error: {}".format(exc), file=sys.stderr)
         return 2
+    except Exception as exc:  # a bug, not a user error: say so without a traceback
+        if os.environ.get("AIRGROUND_DEBUG"):
+            raise
+        print("error: unexpected {}: {} (set AIRGROUND_DEBUG=1 for the traceback)".format(
+            type(exc).__name__, exc), file=sys.stderr)
+        return 3

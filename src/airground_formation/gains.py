@@ -135,12 +135,23 @@ def _parse_gains(data: Mapping[str, Any], model: FormationModel, prefix: str,
         source=origin)
 
 
+def _bounded(mapping: Mapping[str, Any], key: str, default: float, low: float, high: float,
+             source: Optional[str]) -> float:
+    value = finite_float(mapping.get(key, default), "synthesis." + key, source)
+    if not low <= value <= high:
+        raise ConfigError("synthesis." + key, "must be in [{:g}, {:g}], got {!r}".format(
+            low, high, value), source)
+    return value
+
+
 def parse_gains_config(data: Mapping[str, Any], source: Optional[str] = None) -> GainsConfig:
     """Validate a gains-config mapping; errors name the key."""
     check_keys(data, _MODEL_REQUIRED + ("Q_e", "Q_u"),
                _MODEL_OPTIONAL + ("published", "synthesis"), source=source)
     model = _parse_model(data, source)
     q_e = weight_matrix(data["Q_e"], es.N_STATES, "Q_e", source)
+    if not np.any(q_e):
+        raise ConfigError("Q_e", "must not be zero (the cost (18) would not depend on e)", source)
     q_u = weight_matrix(data["Q_u"], es.N_INPUTS, "Q_u", source, definite=True)
     published = None
     if data.get("published") is not None:
@@ -156,12 +167,11 @@ def parse_gains_config(data: Mapping[str, Any], source: Optional[str] = None) ->
             raise ConfigError("synthesis.solver", "must be CLARABEL or SCS, got {!r}".format(
                 solver), source)
         options = SynthesisOptions(
-            cost_tolerance=finite_float(syn.get("cost_tolerance", options.cost_tolerance),
-                                        "synthesis.cost_tolerance", source, positive=True),
-            decay_margin=finite_float(syn.get("decay_margin", options.decay_margin),
-                                      "synthesis.decay_margin", source, positive=True),
-            decay_tolerance=finite_float(syn.get("decay_tolerance", options.decay_tolerance),
-                                         "synthesis.decay_tolerance", source, positive=True),
+            cost_tolerance=_bounded(syn, "cost_tolerance", options.cost_tolerance, 1e-9, 0.1,
+                                    source),
+            decay_margin=_bounded(syn, "decay_margin", options.decay_margin, 0.0, 0.1, source),
+            decay_tolerance=_bounded(syn, "decay_tolerance", options.decay_tolerance, 1e-9, 0.1,
+                                     source),
             solver=solver)
     return GainsConfig(model=model, q_e=q_e, q_u=q_u, published=published,
                        synthesis=options, source=source)
@@ -201,6 +211,5 @@ def gains_file_text(gains: ControllerGains, report: Optional[Mapping[str, Any]] 
     if report:
         data["report"] = dict(report)
     header = ("# airground_formation gains file: K = diag(K_A, K_1, K_2) of (24),\n"
-              "# u_A = K_A z_A, u_1 = K_1 z_1, u_2 = K_2 z_2. Load it with --gains or the\n"
-              "# controllers' ~gains parameter.\n")
+              "# u_A = K_A z_A, u_1 = K_1 z_1, u_2 = K_2 z_2. Load it with 'simulate --gains'.\n")
     return header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None)

@@ -51,6 +51,24 @@ DRONE_AXES = ((0, (es.E_AY, es.DE_AY)), (1, (es.E_AX, es.DE_AX)))
 GROUND_BLOCKS = ((2, (es.E_A1X, es.E_A1Y)), (4, (es.E_12X, es.E_12Y)))
 
 
+def jury_disc_margins(trace, det, rho, rho2=None):
+    """Jury conditions for lambda^2 - trace lambda + det to have both roots in |lambda| <= rho.
+
+    Returns the four margins (rho^2 - det, rho^2 + det, rho^2 - rho trace + det,
+    rho^2 + rho trace + det); the roots lie in the closed disc exactly when all
+    are >= 0. Plain arithmetic: it takes floats, arrays or cvxpy expressions
+    (affine in trace and det for a fixed rho); ``rho2`` (default rho^2) lets a
+    cvxpy parameter stand for rho^2.
+    """
+    if rho2 is None:
+        rho2 = rho * rho
+    return (rho2 - det, rho2 + det, rho2 - rho * trace + det, rho2 + rho * trace + det)
+
+
+#: Largest number of bisection steps on the decay rate (the tolerance is at least 1e-9).
+MAX_BISECTION_STEPS = 40
+
+
 @dataclass(frozen=True)
 class CostMatrices:
     """Q_ee, Q_eu, Q_uu of (21)-(23)."""
@@ -148,6 +166,9 @@ class _Problem:
         # two diagonal blocks, Q_ee and Q_uu^-1, have comparable magnitudes.
         self.scale = float(np.sqrt(np.linalg.eigvalsh(self.cost.q_ee).max()
                                    * np.linalg.eigvalsh(self.cost.q_uu).min()))
+        if not (np.isfinite(self.scale) and self.scale > 0.0):
+            raise SynthesisError("weights: Q_e and Q_u give a zero or non-finite cost (21)-(23); "
+                                 "Q_e must not be zero")
         s = self.scale
         self.scaled = CostMatrices(self.cost.q_ee / s, self.cost.q_eu / s, self.cost.q_uu / s)
         self.q_uu_inv = np.linalg.inv(self.scaled.q_uu)
@@ -184,6 +205,10 @@ class _Problem:
 
     def optimal_cost(self) -> float:
         """gamma* of (25) over all block-diagonal K (full blocks)."""
+        return self.optimal_gain()[0]
+
+    def optimal_gain(self) -> Tuple[float, np.ndarray]:
+        """gamma* of (25) and the gain the solver returns with it (one of many optima)."""
         cp = self.cp
         na = self.c_a.shape[0]
         k = self._block_gain(cp.Variable((2, na)), cp.Variable((2, 2)), cp.Variable((2, 2)))
@@ -193,7 +218,7 @@ class _Problem:
         if status not in ("optimal", "optimal_inaccurate") or gamma.value is None:
             raise SynthesisError("gamma* (25): solver {} returned status {!r}".format(
                 self.solver, status))
-        return float(gamma.value) * self.scale
+        return float(gamma.value) * self.scale, np.array(k.value)
 
     def structured_problem(self, gamma_bound: float):
         """Variables and constraints of steps 2-3, with rho as a parameter."""
@@ -231,9 +256,9 @@ class _Problem:
             m11 = self.a_d[v, v] + self.b_d[v, :2] @ kc[:, 1]
             trace = m00 + m11
             det = m00 * m11 - m01 * m10
-            # Jury conditions for lambda^2 - trace lambda + det in |lambda| <= rho.
-            cons += [det <= rho2, det >= -rho2, rho2 - rho * trace + det >= 0,
-                     rho2 + rho * trace + det >= 0]
+            # Jury conditions for lambda^2 - trace lambda + det in |lambda| <= rho;
+            # rho^2 enters as its own parameter to keep the problem DPP.
+            cons += [m >= 0 for m in jury_disc_margins(trace, det, rho, rho2)]
         for (col, states), k_i in zip(GROUND_BLOCKS, (k_1, k_2)):
             block = self.a_d[np.ix_(states, states)] + self.b_d[list(states), col:col + 2] @ k_i
             lmi = cp.bmat([[rho * np.eye(2), block], [block.T, rho * np.eye(2)]])
@@ -260,8 +285,16 @@ def _clean(m) -> np.ndarray:
 
 def optimal_cost(config: GainsConfig) -> float:
     """gamma* of (25) (or (36)) for a gains config."""
+    return optimal_gain(config)[0]
+
+
+def optimal_gain(config: GainsConfig) -> Tuple[float, np.ndarray]:
+    """gamma* and the stacked K the solver returns for (25) alone, with no selection rule.
+
+    design.md section 2: this K is optimal but not necessarily stable.
+    """
     problem = _Problem(config.model, config.q_e, config.q_u, config.synthesis.solver)
-    return problem.optimal_cost()
+    return problem.optimal_gain()
 
 
 def evaluate_gains(config: GainsConfig, gains: ControllerGains,
@@ -287,9 +320,13 @@ def synthesize_gains(config: GainsConfig) -> GainReport:
     prob = _Problem(config.model, config.q_e, config.q_u, opts.solver)
     gamma_star = prob.optimal_cost()
     timings["gamma_optimal"] = time.perf_counter() - t0
+    # The LMI is imposed at half the tolerance, and a solution accepted up to the
+    # whole tolerance: the solver's own inaccuracy (about 1e-6 relative) then
+    # never decides whether a decay rate is feasible.
     gamma_bound = gamma_star * (1.0 + opts.cost_tolerance)
     cp = prob.cp
-    x, basis, k_1, k_2, rho, rho2, cons = prob.structured_problem(gamma_bound)
+    x, basis, k_1, k_2, rho, rho2, cons = prob.structured_problem(
+        gamma_star * (1.0 + 0.5 * opts.cost_tolerance))
     # One compiled problem serves steps 2 and 3: the bisection only needs to know
     # whether it is feasible, step 3 needs its solution at rho_t.
     k_expr = prob._block_gain(sum(x[n] * basis[n] for n in range(len(basis))), k_1, k_2)
@@ -302,7 +339,7 @@ def synthesize_gains(config: GainsConfig) -> GainReport:
             return False
         k_a, k1, k2 = prob.gains_from(x, basis, k_1, k_2)
         cost = worst_case_cost(prob.cost, es.block_diag_gain(k_a, k1, k2), prob.c)
-        return cost <= gamma_bound * (1.0 + 1e-7) and prob.block_radii(k_a, k1, k2) <= r + 1e-6
+        return cost <= gamma_bound and prob.block_radii(k_a, k1, k2) <= r + 1e-6
 
     t1 = time.perf_counter()
     if not feasible(1.0):
@@ -311,7 +348,9 @@ def synthesize_gains(config: GainsConfig) -> GainReport:
             "{:g} of gamma* = {:.6g} and a certified stable closed loop; raise "
             "synthesis.cost_tolerance or change the weights".format(opts.cost_tolerance, gamma_star))
     lo, hi = 0.0, 1.0
-    while hi - lo > opts.decay_tolerance:
+    for _ in range(MAX_BISECTION_STEPS):
+        if hi - lo <= opts.decay_tolerance:
+            break
         mid = 0.5 * (lo + hi)
         if feasible(mid):
             hi = mid
@@ -335,7 +374,7 @@ def synthesize_gains(config: GainsConfig) -> GainReport:
     if not report.stable:
         raise SynthesisError("the chosen gain is not Schur-stable (spectral radius {:.6f})".format(
             report.spectral_radius))
-    if report.relative_gap > 2.0 * opts.cost_tolerance:
+    if report.relative_gap > opts.cost_tolerance * (1.0 + 1e-3):
         raise SynthesisError("the chosen gain's worst-case cost {:.6g} is {:.3g} above gamma* "
                              "(tolerance {:g})".format(report.gamma, report.relative_gap,
                                                        opts.cost_tolerance))

@@ -22,6 +22,10 @@ def load_yaml_mapping(path: str) -> Mapping[str, Any]:
         raise ConfigError("<file>", "no such file", source=path) from None
     except yaml.YAMLError as exc:
         raise ConfigError("<file>", "not valid YAML: {}".format(exc), source=path) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError("<file>", "not UTF-8 text: {}".format(exc), source=path) from None
+    except IsADirectoryError:
+        raise ConfigError("<file>", "is a directory", source=path) from None
     if not isinstance(data, Mapping):
         raise ConfigError("<top level>", "must be a mapping, got {}".format(type(data).__name__),
                           source=path)
@@ -59,7 +63,10 @@ def finite_float(value: Any, key: str, source: Optional[str] = None, positive: b
             raise ConfigError(key, "must be a number, got {!r}".format(value), source) from None
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(key, "must be a number, got {!r}".format(value), source)
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:
+        raise ConfigError(key, "is too large", source) from None
     if not math.isfinite(value):
         raise ConfigError(key, "must be finite, got {!r}".format(value), source)
     if positive and not value > 0.0:

@@ -63,21 +63,40 @@ def test_frame_swap_is_an_involution():
     assert models.flair_to_world(*models.world_to_flair(-3.0, 0.5)) == (-3.0, 0.5)
 
 
-def test_error_system_structure():
-    a, b = es.continuous_error_system(9.81)
-    # (8): the drone's double integrators and the couplings into Delta_A1.
-    assert a[es.E_AX, es.DE_AX] == 1 and a[es.E_AY, es.DE_AY] == 1
-    assert b[es.DE_AX, 1] == -9.81 and b[es.DE_AY, 0] == 9.81
-    assert a[es.E_A1X, es.DE_AY] == -1 and a[es.E_A1Y, es.DE_AX] == -1
-    np.testing.assert_array_equal(b[es.E_12X], [0, 0, -1, 0, 1, 0])
+def test_error_system_matrices():
+    """A and B of (13), written out from (8) entry by entry."""
+    g = 9.81
+    a, b = es.continuous_error_system(g)
+    a_expected = np.zeros((8, 8))
+    a_expected[0, 1] = 1.0   # d e_Ax = de_Ax
+    a_expected[2, 3] = 1.0   # d e_Ay = de_Ay
+    a_expected[4, 3] = -1.0  # d e_dA1x = u_1x - de_Ay
+    a_expected[5, 1] = -1.0  # d e_dA1y = u_1y - de_Ax
+    b_expected = np.array([
+        [0, 0, 0, 0, 0, 0],
+        [0, -g, 0, 0, 0, 0],   # dd e_Ax = -g theta
+        [0, 0, 0, 0, 0, 0],
+        [g, 0, 0, 0, 0, 0],    # dd e_Ay = g phi
+        [0, 0, 1, 0, 0, 0],
+        [0, 0, 0, 1, 0, 0],
+        [0, 0, -1, 0, 1, 0],   # d e_d12x = u_2x - u_1x
+        [0, 0, 0, -1, 0, 1],   # d e_d12y = u_2y - u_1y
+    ], dtype=float)
+    np.testing.assert_array_equal(a, a_expected)
+    np.testing.assert_array_equal(b, b_expected)
     a_d, b_d = es.discretize_euler(a, b, 0.02)
     np.testing.assert_array_equal(a_d, np.eye(8) + 0.02 * a)
     np.testing.assert_array_equal(b_d, 0.02 * b)
     c = es.stacked_measurement(es.measurement_drone())
-    assert c.shape == (8, 8)
+    c_expected = np.zeros((8, 8))
+    for row, col in enumerate([0, 2, 1, 3, 4, 5, 6, 7]):  # z_A = [e_Ax, e_Ay, de_Ax, de_Ay]
+        c_expected[row, col] = 1.0
+    np.testing.assert_array_equal(c, c_expected)
     cp = es.measurement_drone_pd(1.222)
-    np.testing.assert_array_equal(cp[0, [es.E_AY, es.DE_AY]], [1.0, 1.222])
-    np.testing.assert_array_equal(cp[1, [es.E_AX, es.DE_AX]], [1.0, 1.222])
+    cp_expected = np.zeros((2, 8))
+    cp_expected[0, [2, 3]] = [1.0, 1.222]   # z'_A1 = e_Ay + alpha de_Ay (erratum)
+    cp_expected[1, [0, 1]] = [1.0, 1.222]   # z'_A2 = e_Ax + alpha de_Ax
+    np.testing.assert_array_equal(cp, cp_expected)
 
 
 # --- APF (26)-(28) -------------------------------------------------------------------------

@@ -11,7 +11,8 @@ from airground_formation import error_system as es
 from airground_formation.errors import ConfigError, SynthesisError
 from airground_formation.gains import parse_gains_config
 from airground_formation.synthesis import (closed_loop_eigenvalues, cost_matrices,
-                                           synthesize_gains, worst_case_cost)
+                                           jury_disc_margins, optimal_gain, synthesize_gains,
+                                           worst_case_cost)
 
 
 @pytest.fixture(scope="module")
@@ -47,19 +48,31 @@ def test_synthesised_drone_gain_is_pd_shaped(reports):
 
 
 def test_unstable_optimum_exists_and_is_rejected(exp_config, reports):
-    """design.md: some optimal gains are unstable; ours never is. A gain that meets
-    gamma* with an unstable G1 block is constructed and checked to be optimal."""
-    g = reports["exp"].gains
+    """design.md: some optimal gains are unstable. The solver's own answer to (36)
+    with the experimental weights is one; the selection rule never returns it."""
+    gamma_star, k_raw = optimal_gain(exp_config)
     model = exp_config.model
     a_d, b_d = model.discrete_system()
     cost = cost_matrices(a_d, b_d, exp_config.q_e, exp_config.q_u)
-    gamma = reports["exp"].gamma_optimal
-    # Flip the G1 gain's sign on one axis until the worst case exceeds gamma*.
-    k_unstable = es.block_diag_gain(g.k_a, np.diag([g.k_1[0, 0], 19.0]), g.k_2)
-    wc = worst_case_cost(cost, k_unstable, model.measurement_matrix())
-    eig = closed_loop_eigenvalues(model, k_unstable)
-    assert np.abs(eig).max() > 1.0
-    assert wc <= gamma * (1 + 1e-3)  # as good as optimal by the LMI's measure
+    assert worst_case_cost(cost, k_raw, model.measurement_matrix()) <= gamma_star * (1 + 1e-6)
+    assert np.abs(closed_loop_eigenvalues(model, k_raw)).max() > 1.0
+    report = reports["exp"]
+    assert report.stable and report.relative_gap < 1e-4
+
+
+@pytest.mark.parametrize("rho", [0.5, 0.9, 0.99])
+def test_jury_margins_match_the_eigenvalues(rho):
+    """The four Jury margins are all >= 0 exactly when both roots lie in |z| <= rho."""
+    rng = np.random.default_rng(7)
+    trace = rng.uniform(-2.5, 2.5, 4000)
+    det = rng.uniform(-1.5, 1.5, 4000)
+    margins = np.array(jury_disc_margins(trace, det, rho))
+    inside = np.all(margins >= 0, axis=0)
+    radius = np.array([np.abs(np.roots([1.0, -t, d])).max() for t, d in zip(trace, det)])
+    agree = inside == (radius <= rho)
+    near = np.abs(radius - rho) < 1e-6
+    assert np.all(agree | near)
+    assert 100 < inside.sum() < 3900  # both outcomes occur
 
 
 def _config_dict(path):
@@ -87,6 +100,10 @@ def sim_dict(root):
     (lambda d: d.update(drone_measurement="z_A_prime"), "alpha"),
     (lambda d: d["published"].update(K_A=[[0.0, 1.0], [1.0, 0.0]]), "published.K_A[0]"),
     (lambda d: d["synthesis"].update(solver="MOSEK"), "synthesis.solver"),
+    (lambda d: d["synthesis"].update(decay_tolerance=1e-300), "synthesis.decay_tolerance"),
+    (lambda d: d["synthesis"].update(cost_tolerance=0.5), "synthesis.cost_tolerance"),
+    (lambda d: d.update(Q_e={"diag": [0.0] * 8}), "Q_e"),
+    (lambda d: d.update(R=10 ** 400), "R"),
 ])
 def test_bad_weights_name_the_key(sim_dict, mutate, key):
     data = copy.deepcopy(sim_dict)
@@ -115,7 +132,7 @@ def test_synthesis_never_returns_an_unstable_gain(sim_dict, tolerance):
     try:
         report = synthesize_gains(config)
     except SynthesisError as exc:
-        assert str(exc)
+        assert tolerance < 1e-5, "the default tolerance must succeed: {}".format(exc)
     else:
         eig = closed_loop_eigenvalues(config.model, report.gains.stacked())
         assert np.abs(eig).max() < 1.0
