@@ -2,13 +2,14 @@
 # Both run 'make setup' first (idempotent: apt packages, .venv, catkin build in .ws/).
 SHELL := /bin/bash
 .DEFAULT_GOAL := help
-.PHONY: help setup run test bench lint clean
+.PHONY: help setup run test bench reproduce clean
 
 help:
 	@echo "make run    - set up, then run the main job (see README)"
 	@echo "make test   - set up, then run the whole test suite"
 	@echo "make setup  - install dependencies and build (idempotent)"
 	@echo "make bench  - run the benchmarks in bench/"
+	@echo "make reproduce - regenerate docs/reproduction.md and docs/figures/"
 	@echo "make clean  - remove .venv, .ws and results"
 
 setup:
@@ -22,6 +23,9 @@ test: setup
 
 bench: setup
 	@bash -c 'source scripts/env.sh && for b in bench/bench_*.py; do python "$$b" || exit 1; done'
+
+reproduce: setup
+	@bash -c 'source scripts/env.sh && python -m airground_formation reproduce'
 
 clean:
 	rm -rf .venv .ws results

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # 'make run': the main job. Until the ROS scenario lands, it prints the gain
-# synthesis report for both configs and writes the pole plots into results/.
+# synthesis report for both configs, runs the offline study of Triangle Top, and
+# writes pole plots, gain files, a figure and a bag into results/.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
@@ -15,4 +16,7 @@ for cfg in simulation experiment; do
     --plot "results/poles_${cfg}_synthesised.png" --out "results/gains_${cfg}_synthesised.yaml"
   echo
 done
-echo "Pole plots and synthesised gain files are in $ROOT/results/"
+python -m airground_formation simulate --scenario triangle_top \
+  --plot results/triangle_top_ideal.png --bag results/triangle_top_ideal.bag
+echo
+echo "Pole plots, synthesised gain files, the Triangle Top figure and bag are in $ROOT/results/"

@@ -104,6 +104,122 @@ def cmd_gains(args: argparse.Namespace) -> int:
     return 0
 
 
+SIMULATE_EPILOG = """\
+modes (Section 4 of the paper):
+  ideal      APF on, no disturbance
+  no_apf     no repulsion; when the centres of G1 and G2 come within 2 d_Safe both ground
+             robots halt for the rest of the run
+  disturbed  APF on, d(k) ~ N(0, variance I_6) added to u (variance 0.1 unless --variance)
+A collision (centres within 2 d_Safe = 0.26 m) is reported in every mode.
+
+--runs N simulates the seeds SEED..SEED+N-1 as one batch and prints each run and a summary
+(t-bar mean, median, 95th percentile; runs with a collision; runs that never settled).
+--bag and --plot take a single run (the series of a batch are not kept).
+
+examples:
+  %(prog)s --scenario triangle_top
+  %(prog)s --scenario line_segment --mode no_apf --plot line_no_apf.png
+  %(prog)s --scenario triangle_right --mode disturbed --runs 1000 --json
+  %(prog)s --scenario my_scenario.yaml --gains my_gains.yaml --bag run.bag
+"""
+
+
+def _display_path(path: str) -> str:
+    """A path relative to the working directory when it lies below it."""
+    rel = os.path.relpath(os.path.realpath(path))
+    return path if rel.startswith("..") else rel
+
+
+def _run_text(setup, res) -> str:
+    from airground_formation.simulation import ERROR_COLUMNS
+
+    def t(v):
+        return "never" if v is None else "{:.2f} s".format(v)
+    lines = ["  t_bar = {}  (t_bar_1 = {}, t_bar_2 = {}; eps = {:.2f} m)".format(
+        t(res.t_bar), t(res.t_bar_1), t(res.t_bar_2), setup.scenario.epsilon),
+        "  formation reached: {}".format("yes" if res.formation_reached else "no"),
+        "  collision: {}; min centre distance G1-G2 = {:.3f} m (limit 2 d_Safe = {:.2f} m)".format(
+            "at {:.2f} s".format(res.first_collision_time) if res.collided else "none",
+            res.min_center_distance_12, 2 * setup.params.d_safe),
+        "  final errors (m): " + ", ".join("{} {:+.4f}".format(n, e) for n, e in
+                                           zip(ERROR_COLUMNS, res.final_errors))]
+    return "\n".join(lines)
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from airground_formation.scenario import load_scenario
+    from airground_formation.simulation import batch_summary, make_setup, simulate
+    from airground_formation.study import Progress, plot_run
+    check_plot_path(args.plot)
+    if args.runs < 1:
+        raise AirGroundError("--runs must be at least 1, got {}".format(args.runs))
+    if args.runs > 1 and (args.bag or args.plot):
+        raise AirGroundError("--bag and --plot take a single run; drop --runs")
+    scenario = load_scenario(args.scenario)
+    setup = make_setup(scenario, args.mode, gains_path=args.gains,
+                       disturbance_variance=args.variance)
+    if args.full_drone:
+        from dataclasses import replace
+        setup = replace(setup, full_drone_model=True)
+    seeds = list(range(args.seed, args.seed + args.runs))
+    progress = Progress("simulate") if args.runs >= 50 and not args.quiet else None
+    keep = args.runs == 1 and bool(args.bag or args.plot)
+    results = simulate(setup, seeds=seeds, keep_series=keep, progress=progress)
+    if args.bag:
+        from airground_formation.bags import write_simulation_bag
+        counts = write_simulation_bag(args.bag, results[0], 2 * setup.params.d_safe)
+    if args.plot:
+        plot_run(args.plot, setup, results[0])
+    header = "scenario {} ({}), mode {}, gains {}".format(
+        scenario.name, _display_path(scenario.source), setup.mode,
+        _display_path(args.gains or scenario.gains_path))
+    if args.runs == 1:
+        if args.json:
+            print(json.dumps(results[0].as_dict()))
+        else:
+            print(header)
+            print(_run_text(setup, results[0]))
+    else:
+        summary = batch_summary(results)
+        if args.json:
+            print(json.dumps({"scenario": scenario.name, "mode": setup.mode,
+                              "runs": [r.as_dict() for r in results], "summary": summary}))
+        else:
+            print(header)
+            print("  {:>8} {:>10} {:>10} {:>10} {:>9}".format("seed", "t_bar", "t_bar_1",
+                                                             "t_bar_2", "collided"))
+            for r in results:
+                print("  {:>8} {:>10} {:>10} {:>10} {:>9}".format(
+                    r.seed, *["-" if v is None else "{:.2f}".format(v)
+                              for v in (r.t_bar, r.t_bar_1, r.t_bar_2)],
+                    "yes" if r.collided else "no"))
+            print("  summary: {runs} runs, t_bar mean {m}, median {md}, p95 {p}; {c} with a "
+                  "collision; {n} never settled".format(
+                      runs=summary["runs"], c=summary["collided"], n=summary["never_settled"],
+                      m=_opt(summary["t_bar_mean"]), md=_opt(summary["t_bar_median"]),
+                      p=_opt(summary["t_bar_p95"])))
+    if not args.json:
+        if args.bag:
+            print("  bag written to {} ({} messages)".format(args.bag, sum(counts.values())))
+        if args.plot:
+            print("  figure written to {}".format(args.plot))
+    return 0
+
+
+def _opt(v) -> str:
+    return "-" if v is None else "{:.2f} s".format(v)
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from airground_formation.study import write_reproduction
+    if args.runs < 1:
+        raise AirGroundError("--runs must be at least 1, got {}".format(args.runs))
+    write_reproduction(args.out, args.figures, runs=args.runs, seed=args.seed,
+                       progress=not args.quiet)
+    print("wrote {} (figures in {})".format(args.out, args.figures))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m airground_formation", description=DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -125,6 +241,37 @@ def build_parser() -> argparse.ArgumentParser:
     gains.add_argument("--out", metavar="GAINS.yaml",
                        help="write the gains in the form the controllers load")
     gains.set_defaults(func=cmd_gains)
+
+    sim = sub.add_parser("simulate", help="offline study of Section 4: one run or a batch",
+                         description="Simulate a scenario in closed loop (design.md section 3).",
+                         epilog=SIMULATE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sim.add_argument("--scenario", required=True, metavar="NAME|FILE",
+                     help="a shipped scenario (triangle_top, line_segment, triangle_right) or a file")
+    sim.add_argument("--mode", choices=("ideal", "no_apf", "disturbed"), default="ideal",
+                     help="ideal (default), no_apf or disturbed")
+    sim.add_argument("--seed", type=int, default=0, help="seed of the disturbance (0)")
+    sim.add_argument("--runs", type=int, default=1, metavar="N", help="runs of seeds SEED.. (1)")
+    sim.add_argument("--variance", type=float, default=None, metavar="V",
+                     help="variance of each channel of d(k) in disturbed mode (0.1)")
+    sim.add_argument("--gains", metavar="FILE",
+                     help="gains file from 'gains --out' (default: the scenario's, published)")
+    sim.add_argument("--full-drone", action="store_true",
+                     help="drone model (3)-(4) with the Z-controller instead of (5)")
+    sim.add_argument("--json", action="store_true", help="print JSON on stdout")
+    sim.add_argument("--bag", metavar="OUT.bag", help="write a ROS 1 bag of the run")
+    sim.add_argument("--plot", metavar="OUT.png", help="draw the trajectories (Figs. 6-8)")
+    sim.add_argument("--quiet", action="store_true", help="no progress bar")
+    sim.set_defaults(func=cmd_simulate)
+
+    rep = sub.add_parser("reproduce", help="regenerate docs/reproduction.md and its figures",
+                         description="Run the 3 shapes x 3 modes of Section 4 and write the "
+                                     "table beside the paper's t-bar.")
+    rep.add_argument("--out", default="docs/reproduction.md", help="(docs/reproduction.md)")
+    rep.add_argument("--figures", default="docs/figures", help="(docs/figures)")
+    rep.add_argument("--runs", type=int, default=200, help="Monte Carlo runs per disturbed case")
+    rep.add_argument("--seed", type=int, default=0, help="first seed (0)")
+    rep.add_argument("--quiet", action="store_true", help="no progress bar")
+    rep.set_defaults(func=cmd_reproduce)
     return parser
 
 

@@ -1,6 +1,6 @@
 """Figures. matplotlib is imported lazily, with the Agg backend (no display)."""
 
-from typing import Optional, Sequence
+from typing import Optional, Tuple
 
 import numpy as np
 
@@ -48,5 +48,60 @@ def plot_poles(path: str, eigenvalues: np.ndarray, title: str = "",
     plt.close(fig)
 
 
-def describe(values: Sequence[float]) -> str:
-    return ", ".join("{:.4f}".format(v) for v in values)
+def desired_points(target) -> Tuple[Tuple[float, float], Tuple[float, float], Tuple[float, float]]:
+    """Desired final positions: the drone, and the points R of G1 and G2 ((6)-(7))."""
+    a = (target.drone_x, target.drone_y)
+    r1 = (a[0] + target.delta_a1_x, a[1] + target.delta_a1_y)
+    r2 = (r1[0] + target.delta_12_x, r1[1] + target.delta_12_y)
+    return a, r1, r2
+
+
+def plot_formation(path: str, target, r: float, drone_xy: np.ndarray, g1_pose: np.ndarray,
+                   g2_pose: np.ndarray, obstacles=(), title: str = "",
+                   collision_at: Optional[Tuple[float, float]] = None,
+                   obstacle_radius: float = 0.0, jammer_xy: Optional[np.ndarray] = None) -> None:
+    """Trajectories as in Figs. 6-8 and 10-12 of the paper.
+
+    Centres of rotation solid, points R dotted, the drone dashed; stars at the
+    desired final positions; the desired inter-distances drone-G1 and G1-G2 in
+    solid black and the final ones in dotted black; obstacles as red squares.
+    ``drone_xy``: [N, 2]; ``g1_pose``, ``g2_pose``: [N, 3] (x, y, theta).
+    """
+    from airground_formation.models import point_ahead
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    colors = {"drone": "tab:red", "g1": "tab:blue", "g2": "tab:green"}
+    ax.plot(drone_xy[:, 0], drone_xy[:, 1], "--", color=colors["drone"], lw=1.4, label="drone")
+    ends = {"drone": drone_xy[-1]}
+    for name, pose in (("g1", g1_pose), ("g2", g2_pose)):
+        rx, ry = point_ahead(pose[:, 0], pose[:, 1], pose[:, 2], r)
+        ax.plot(pose[:, 0], pose[:, 1], "-", color=colors[name], lw=1.4,
+                label="{} centre".format(name.upper()))
+        ax.plot(rx, ry, ":", color=colors[name], lw=1.4, label="{} point R".format(name.upper()))
+        ax.plot(pose[0, 0], pose[0, 1], "o", color=colors[name], ms=5)
+        ends[name] = np.array([rx[-1], ry[-1]])
+    ax.plot(drone_xy[0, 0], drone_xy[0, 1], "o", color=colors["drone"], ms=5)
+    a, r1, r2 = desired_points(target)
+    ax.plot([a[0], r1[0], r2[0]], [a[1], r1[1], r2[1]], "k-", lw=1.0, label="desired")
+    ax.plot([ends["drone"][0], ends["g1"][0], ends["g2"][0]],
+            [ends["drone"][1], ends["g1"][1], ends["g2"][1]], "k:", lw=1.4, label="final")
+    for point, name in ((a, "drone"), (r1, "g1"), (r2, "g2")):
+        ax.plot(point[0], point[1], "*", color=colors[name], ms=14, mec="k", mew=0.6)
+    for i, (ox, oy) in enumerate(obstacles):
+        ax.plot(ox, oy, "s", color="red", ms=9, label="obstacle" if i == 0 else None)
+        if obstacle_radius > 0:
+            ax.add_patch(plt.Circle((ox, oy), obstacle_radius, color="red", alpha=0.15))
+    if jammer_xy is not None and len(jammer_xy):
+        ax.plot(jammer_xy[:, 0], jammer_xy[:, 1], "-", color="tab:purple", lw=1.0,
+                label="jammer")
+    if collision_at is not None:
+        ax.plot(collision_at[0], collision_at[1], "X", color="k", ms=12, label="collision")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(True, lw=0.3)
+    ax.set_title(title)
+    ax.legend(loc="best", fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

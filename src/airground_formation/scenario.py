@@ -28,7 +28,7 @@ from airground_formation.errors import ConfigError
 from airground_formation.validation import check_keys, finite_float, finite_vector, load_yaml_mapping
 
 #: The package's config/ folder, where scenario names and relative gain paths resolve.
-CONFIG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..",
+CONFIG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..",
                                            "config"))
 SCENARIO_DIR = os.path.join(CONFIG_DIR, "scenarios")
 DEFAULT_GAINS = "gains_simulation.yaml"

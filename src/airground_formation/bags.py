@@ -1,0 +1,167 @@
+"""ROS 1 bags of the topics the live system records, written with rosbags.
+
+Topics (design.md section 4):
+
+* ``/vrpn_client_node/<body>/pose`` (geometry_msgs/PoseStamped, frame ``world``)
+  for the bodies ``drone``, ``g1``, ``g2`` (and ``jammer``), at the mocap rate;
+* ``/drone/cmd_attitude`` (airground_formation/AttitudeCommand),
+  ``/g1/cmd_vel`` and ``/g2/cmd_vel`` (geometry_msgs/Twist), at 1/dt;
+* ``/formation/error`` (airground_formation/FormationError), at 1/dt.
+
+Bag time equals the header stamps. rosbags' Writer writes the index only on
+close, so a bag is always written inside a ``with`` block.
+"""
+
+import math
+import os
+from typing import Dict, Iterator, List, Tuple
+
+import numpy as np
+
+MSG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..",
+                                        "msg"))
+CUSTOM_TYPES = ("AttitudeCommand", "FormationError")
+PACKAGE = "airground_formation"
+
+POSE_TOPIC = "/vrpn_client_node/{}/pose"
+ATTITUDE_TOPIC = "/drone/cmd_attitude"
+CMD_VEL_TOPIC = "/{}/cmd_vel"
+ERROR_TOPIC = "/formation/error"
+
+#: Stamps of simulated bags start here (s since the epoch), so that every stamp is valid.
+SIM_EPOCH = 1700000000.0
+#: Height (m) at which the simulated drone flies.
+HOVER_HEIGHT = 1.0
+
+
+def typestore():
+    """A ROS 1 Noetic typestore with this package's messages registered."""
+    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    store = get_typestore(Stores.ROS1_NOETIC)
+    types = {}
+    for name in CUSTOM_TYPES:
+        with open(os.path.join(MSG_DIR, name + ".msg"), "r", encoding="utf-8") as handle:
+            types.update(get_types_from_msg(handle.read(), "{}/msg/{}".format(PACKAGE, name)))
+    store.register(types)
+    return store
+
+
+def yaw_quaternion(yaw: float) -> Tuple[float, float, float, float]:
+    """(x, y, z, w) of a rotation by ``yaw`` about z."""
+    return 0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)
+
+
+def drone_quaternion(phi: float, theta: float) -> Tuple[float, float, float, float]:
+    """(x, y, z, w) of the drone's attitude in the ENU world frame, yaw 0.
+
+    The paper's (5) in {F} reads ddx^I = g phi and ddy^I = -g theta in the world
+    frame, which is a REP 103 body (FLU) pitched by phi and rolled by theta.
+    """
+    roll, pitch = theta, phi
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    return sr * cp, cr * sp, -sr * sp, cr * cp
+
+
+def _stamp(store, t: float):
+    time_cls = store.types["builtin_interfaces/msg/Time"]
+    sec = int(math.floor(t))
+    return time_cls(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1000000000)
+
+
+def _header(store, t: float, seq: int, frame: str = "world"):
+    header_cls = store.types["std_msgs/msg/Header"]
+    return header_cls(seq=seq, stamp=_stamp(store, t), frame_id=frame)
+
+
+def interpolate_poses(times: np.ndarray, traj: np.ndarray, rate: float) -> Iterator[Tuple[float, np.ndarray]]:
+    """Samples of a trajectory at ``rate`` Hz, linear between simulation steps.
+
+    Explicit Euler moves each body along a straight line at constant speed within a
+    step, so linear interpolation of positions (and of headings, unwrapped) is the
+    simulated motion itself; the drone attitude is held (zero-order hold).
+    """
+    t_mocap = np.arange(times[0], times[-1] + 1e-9, 1.0 / rate)
+    idx = np.clip(np.searchsorted(times, t_mocap, side="right") - 1, 0, len(times) - 2)
+    frac = (t_mocap - times[idx]) / (times[idx + 1] - times[idx])
+    unwrapped = traj.copy()
+    for col in (6, 9):
+        unwrapped[:, col] = np.unwrap(traj[:, col])
+    a, b = unwrapped[idx], unwrapped[idx + 1]
+    out = a + (b - a) * frac[:, None]
+    out[:, 10:] = a[:, 10:]
+    for t, row in zip(t_mocap, out):
+        yield float(t), row
+
+
+def simulation_messages(store, times: np.ndarray, traj: np.ndarray, errors: np.ndarray,
+                        d12: np.ndarray, collision_distance: float, mocap_rate: float = 120.0
+                        ) -> List[Tuple[float, str, str, object]]:
+    """All messages of a simulated run as (time, topic, type, message), sorted by time."""
+    pose_cls = store.types["geometry_msgs/msg/PoseStamped"]
+    pose_field = store.types["geometry_msgs/msg/Pose"]
+    point_cls = store.types["geometry_msgs/msg/Point"]
+    quat_cls = store.types["geometry_msgs/msg/Quaternion"]
+    twist_cls = store.types["geometry_msgs/msg/Twist"]
+    vec_cls = store.types["geometry_msgs/msg/Vector3"]
+    att_cls = store.types[PACKAGE + "/msg/AttitudeCommand"]
+    err_cls = store.types[PACKAGE + "/msg/FormationError"]
+    out = []  # type: List[Tuple[float, str, str, object]]
+    pose_type = "geometry_msgs/msg/PoseStamped"
+    for seq, (t, row) in enumerate(interpolate_poses(times, traj, mocap_rate)):
+        stamp = SIM_EPOCH + t
+        bodies = (("drone", row[0], row[1], HOVER_HEIGHT, drone_quaternion(row[10], row[11])),
+                  ("g1", row[4], row[5], 0.0, yaw_quaternion(row[6])),
+                  ("g2", row[7], row[8], 0.0, yaw_quaternion(row[9])))
+        for body, x, y, z, q in bodies:
+            msg = pose_cls(header=_header(store, stamp, seq),
+                           pose=pose_field(position=point_cls(x=float(x), y=float(y), z=float(z)),
+                                           orientation=quat_cls(x=q[0], y=q[1], z=q[2], w=q[3])))
+            out.append((stamp, POSE_TOPIC.format(body), pose_type, msg))
+    for k, t in enumerate(times):
+        stamp = SIM_EPOCH + float(t)
+        row = traj[k]
+        out.append((stamp, ATTITUDE_TOPIC, PACKAGE + "/msg/AttitudeCommand",
+                    att_cls(header=_header(store, stamp, k, "flair"), roll=float(row[10]),
+                            pitch=float(row[11]))))
+        for body, v, w in (("g1", row[12], row[13]), ("g2", row[14], row[15])):
+            out.append((stamp, CMD_VEL_TOPIC.format(body), "geometry_msgs/msg/Twist",
+                        twist_cls(linear=vec_cls(x=float(v), y=0.0, z=0.0),
+                                  angular=vec_cls(x=0.0, y=0.0, z=float(w)))))
+        e = errors[k]
+        out.append((stamp, ERROR_TOPIC, PACKAGE + "/msg/FormationError",
+                    err_cls(header=_header(store, stamp, k), e_ax=float(e[0]), e_ay=float(e[1]),
+                            e_da1x=float(e[2]), e_da1y=float(e[3]), e_d12x=float(e[4]),
+                            e_d12y=float(e[5]), center_distance_12=float(d12[k]),
+                            collision=bool(d12[k] <= collision_distance))))
+    out.sort(key=lambda item: item[0])
+    return out
+
+
+def write_messages(path: str, store, messages: List[Tuple[float, str, str, object]]) -> Dict[str, int]:
+    """Write (time, topic, type, message) tuples to a ROS 1 bag; returns counts per topic."""
+    from rosbags.rosbag1 import Writer
+    if os.path.exists(path):
+        os.remove(path)
+    counts = {}  # type: Dict[str, int]
+    with Writer(path) as writer:
+        connections = {}
+        for t, topic, msgtype, msg in messages:
+            conn = connections.get(topic)
+            if conn is None:
+                conn = writer.add_connection(topic, msgtype, typestore=store)
+                connections[topic] = conn
+            writer.write(conn, int(round(t * 1e9)), store.serialize_ros1(msg, msgtype))
+            counts[topic] = counts.get(topic, 0) + 1
+    return counts
+
+
+def write_simulation_bag(path: str, result, collision_distance: float,
+                         mocap_rate: float = 120.0) -> Dict[str, int]:
+    """Write a simulated run (a RunResult with its series) as a ROS 1 bag."""
+    if result.trajectory is None:
+        raise ValueError("the run was simulated without keep_series=True")
+    store = typestore()
+    messages = simulation_messages(store, result.times, result.trajectory, result.errors,
+                                   result.center_distance_12, collision_distance, mocap_rate)
+    return write_messages(path, store, messages)

@@ -1,0 +1,92 @@
+"""Simulated bags: the live system's topics and types, readable by rosbags and by
+Debian's python3-rosbag."""
+
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+from airground_formation.bags import (ATTITUDE_TOPIC, ERROR_TOPIC, POSE_TOPIC, SIM_EPOCH,
+                                      typestore, write_simulation_bag)
+from airground_formation.scenario import load_scenario
+from airground_formation.simulation import make_setup, simulate
+
+
+@pytest.fixture(scope="module")
+def run_and_bag(tmp_path_factory):
+    import dataclasses
+    sc = dataclasses.replace(load_scenario("triangle_right"), duration=10.0)
+    res = simulate(make_setup(sc, "ideal"), keep_series=True)[0]
+    path = str(tmp_path_factory.mktemp("bags") / "run.bag")
+    counts = write_simulation_bag(path, res, 0.26)
+    return res, path, counts
+
+
+def test_counts_and_rates(run_and_bag):
+    res, path, counts = run_and_bag
+    n = len(res.times)  # 501 samples at 50 Hz over 10 s
+    for body in ("drone", "g1", "g2"):
+        assert counts[POSE_TOPIC.format(body)] == 1201  # 120 Hz over 10 s, both ends
+    assert counts[ATTITUDE_TOPIC] == n and counts[ERROR_TOPIC] == n
+    assert counts["/g1/cmd_vel"] == n and counts["/g2/cmd_vel"] == n
+
+
+def test_rosbags_round_trip(run_and_bag):
+    from rosbags.rosbag1 import Reader
+    res, path, _ = run_and_bag
+    store = typestore()
+    poses, errors = [], []
+    with Reader(path) as reader:
+        types = {c.topic: c.msgtype for c in reader.connections}
+        assert types[POSE_TOPIC.format("g1")] == "geometry_msgs/msg/PoseStamped"
+        assert types[ERROR_TOPIC] == "airground_formation/msg/FormationError"
+        for conn, stamp, raw in reader.messages():
+            msg = store.deserialize_ros1(raw, conn.msgtype)
+            if conn.topic == POSE_TOPIC.format("g1"):
+                t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                assert abs(stamp * 1e-9 - t) < 1e-6  # bag time = header stamp
+                assert msg.header.frame_id == "world"
+                poses.append((t - SIM_EPOCH, msg.pose.position.x, msg.pose.position.y))
+            elif conn.topic == ERROR_TOPIC:
+                errors.append([msg.e_ax, msg.e_ay, msg.e_da1x, msg.e_da1y, msg.e_d12x,
+                               msg.e_d12y])
+    poses = np.array(poses)
+    # Poses at the 50 Hz samples (every 12th at 120 Hz, every 5th step) equal the simulation.
+    np.testing.assert_allclose(poses[::12, 1], res.trajectory[::5, 4], atol=1e-9)
+    np.testing.assert_allclose(poses[::12, 2], res.trajectory[::5, 5], atol=1e-9)
+    np.testing.assert_allclose(np.array(errors), res.errors, atol=1e-12)
+
+
+SCRIPT = """
+import json, sys, rosbag
+bag = rosbag.Bag(sys.argv[1])
+info = bag.get_type_and_topic_info()[1]
+first = {}
+for topic, msg, t in bag.read_messages():
+    if topic not in first:
+        if topic.endswith('/pose'):
+            first[topic] = [msg.pose.position.x, msg.pose.position.y, msg.header.frame_id]
+        elif topic == '/formation/error':
+            first[topic] = [msg.e_ax, msg.center_distance_12, bool(msg.collision)]
+print(json.dumps({"types": {k: v.msg_type for k, v in info.items()},
+                  "counts": {k: v.message_count for k, v in info.items()}, "first": first}))
+"""
+
+
+def test_debian_rosbag_reads_it(run_and_bag):
+    res, path, counts = run_and_bag
+    if not os.path.exists("/usr/bin/python3"):
+        pytest.fail("no /usr/bin/python3")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    proc = subprocess.run(["/usr/bin/python3", "-c", SCRIPT, path], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, universal_newlines=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["counts"] == counts
+    assert out["types"][ERROR_TOPIC] == "airground_formation/FormationError"
+    assert out["types"]["/g2/cmd_vel"] == "geometry_msgs/Twist"
+    g1 = out["first"][POSE_TOPIC.format("g1")]
+    assert g1[:2] == pytest.approx(list(res.trajectory[0, 4:6])) and g1[2] == "world"
+    assert out["first"][ERROR_TOPIC][0] == pytest.approx(res.errors[0, 0])
