@@ -16,6 +16,8 @@ add_message_files(
   FILES
   AttitudeCommand.msg
   FormationError.msg
+  LinkStatus.msg
+  ObstacleArray.msg
 )
 
 generate_messages(
@@ -30,8 +32,17 @@ catkin_package(
   CATKIN_DEPENDS geometry_msgs message_runtime sensor_msgs std_msgs visualization_msgs
 )
 
-# Nodes: thin rospy shells over the library (each listed as it lands in nodes/).
-# catkin_install_python(PROGRAMS nodes/<node> DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+# Nodes: thin rospy shells over the library; the stub is a plain process.
+catkin_install_python(PROGRAMS
+  nodes/drone_controller
+  nodes/formation_monitor
+  nodes/ground_controller
+  nodes/mocap_relay
+  nodes/obstacles
+  nodes/stub
+  nodes/tcp_bridge
+  DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
+)
 
 install(DIRECTORY config launch
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}

@@ -9,3 +9,5 @@ float64 e_d12x     # Delta_12,x - Delta^d_12,x (11)
 float64 e_d12y     # Delta_12,y - Delta^d_12,y (11)
 float64 center_distance_12   # distance between the centres of rotation of G1 and G2
 bool collision               # center_distance_12 <= 2 d_Safe
+float64 t_bar                # s from the first sample: start of the current settled stretch (33); NaN while not settled
+float64 held_for             # s the formation has held so far (0 while not settled)

@@ -94,9 +94,29 @@ def interpolate_poses(times: np.ndarray, traj: np.ndarray, rate: float) -> Itera
         yield float(t), row
 
 
+def running_settling(times: np.ndarray, errors: np.ndarray, eps: float) -> Tuple[np.ndarray, np.ndarray]:
+    """t-bar as it evolves (the FormationError fields t_bar, held_for) at each sample.
+
+    t_bar[k]: start of the settled stretch that sample k belongs to, from times[0]
+    (NaN while not settled); held_for[k]: how long it has lasted at sample k.
+    """
+    settled = np.all(np.abs(errors) < eps, axis=1)
+    t_bar = np.full(len(times), np.nan)
+    held = np.zeros(len(times))
+    since = None
+    for k, ok in enumerate(settled):
+        if ok:
+            since = times[k] if since is None else since
+            t_bar[k] = since - times[0]
+            held[k] = times[k] - since
+        else:
+            since = None
+    return t_bar, held
+
+
 def simulation_messages(store, times: np.ndarray, traj: np.ndarray, errors: np.ndarray,
-                        d12: np.ndarray, collision_distance: float, mocap_rate: float = 120.0
-                        ) -> List[Tuple[float, str, str, object]]:
+                        d12: np.ndarray, collision_distance: float, epsilon: float,
+                        mocap_rate: float = 120.0) -> List[Tuple[float, str, str, object]]:
     """All messages of a simulated run as (time, topic, type, message), sorted by time."""
     pose_cls = store.types["geometry_msgs/msg/PoseStamped"]
     pose_field = store.types["geometry_msgs/msg/Pose"]
@@ -118,6 +138,7 @@ def simulation_messages(store, times: np.ndarray, traj: np.ndarray, errors: np.n
                            pose=pose_field(position=point_cls(x=float(x), y=float(y), z=float(z)),
                                            orientation=quat_cls(x=q[0], y=q[1], z=q[2], w=q[3])))
             out.append((stamp, POSE_TOPIC.format(body), pose_type, msg))
+    t_bar, held = running_settling(times, errors, epsilon)
     for k, t in enumerate(times):
         stamp = SIM_EPOCH + float(t)
         row = traj[k]
@@ -133,7 +154,8 @@ def simulation_messages(store, times: np.ndarray, traj: np.ndarray, errors: np.n
                     err_cls(header=_header(store, stamp, k), e_ax=float(e[0]), e_ay=float(e[1]),
                             e_da1x=float(e[2]), e_da1y=float(e[3]), e_d12x=float(e[4]),
                             e_d12y=float(e[5]), center_distance_12=float(d12[k]),
-                            collision=bool(d12[k] <= collision_distance))))
+                            collision=bool(d12[k] <= collision_distance),
+                            t_bar=float(t_bar[k]), held_for=float(held[k]))))
     out.sort(key=lambda item: item[0])
     return out
 
@@ -156,12 +178,13 @@ def write_messages(path: str, store, messages: List[Tuple[float, str, str, objec
     return counts
 
 
-def write_simulation_bag(path: str, result, collision_distance: float,
+def write_simulation_bag(path: str, result, collision_distance: float, epsilon: float,
                          mocap_rate: float = 120.0) -> Dict[str, int]:
     """Write a simulated run (a RunResult with its series) as a ROS 1 bag."""
     if result.trajectory is None:
         raise ValueError("the run was simulated without keep_series=True")
     store = typestore()
     messages = simulation_messages(store, result.times, result.trajectory, result.errors,
-                                   result.center_distance_12, collision_distance, mocap_rate)
+                                   result.center_distance_12, collision_distance, epsilon,
+                                   mocap_rate)
     return write_messages(path, store, messages)

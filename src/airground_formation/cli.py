@@ -167,7 +167,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     results = simulate(setup, seeds=seeds, keep_series=keep, progress=progress)
     if args.bag:
         from airground_formation.bags import write_simulation_bag
-        counts = write_simulation_bag(args.bag, results[0], 2 * setup.params.d_safe)
+        counts = write_simulation_bag(args.bag, results[0], 2 * setup.params.d_safe,
+                                      scenario.epsilon)
     if args.plot:
         plot_run(args.plot, setup, results[0])
     header = "scenario {} ({}), mode {}, gains {}".format(
@@ -220,6 +221,53 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _blackout(text: str):
+    try:
+        body, t0, t1 = text.split(":")
+        return body, float(t0), float(t1)
+    except ValueError:
+        raise argparse.ArgumentTypeError("expected BODY:START:END, got {!r}".format(text)) from None
+
+
+def cmd_stub(args: argparse.Namespace) -> int:
+    import logging
+    from airground_formation.scenario import load_scenario
+    from airground_formation.stub import StubServer, install_signal_handlers
+    from airground_formation.stubworld import StubConfig, StubWorld
+    logging.basicConfig(level=getattr(logging, args.log_level), format="stub: %(message)s")
+    scenario = load_scenario(args.scenario)
+    if not args.rate > 0:
+        raise AirGroundError("--rate must be positive, got {}".format(args.rate))
+    config = StubConfig(mocap_rate=args.mocap_rate, mocap_noise=args.noise,
+                        mocap_latency=args.latency, mocap_dropout=args.dropout,
+                        blackouts=tuple(args.blackout), watchdog=args.watchdog, seed=args.seed)
+    starts = {"drone": scenario.drone_start, "g1": scenario.g1_start, "g2": scenario.g2_start}
+    world = StubWorld(starts, config)
+    try:
+        server = StubServer(world, host=args.host, command_port=args.command_port,
+                            mocap_addr=(args.mocap_host, args.mocap_port), rate=args.rate)
+    except OSError as exc:
+        raise AirGroundError("cannot listen on {}:{}: {}".format(args.host, args.command_port,
+                                                                exc)) from None
+    install_signal_handlers(server)
+    print("stub: scenario {}, commands on tcp {}:{}, mocap to udp {}:{}, rate x{}".format(
+        scenario.name, args.host, server.port, args.mocap_host, args.mocap_port, args.rate),
+        flush=True)
+    try:
+        server.run(duration=args.duration)
+    finally:
+        c = server.counters
+        print("stub: stopped at t = {:.2f} s; links {} opened, {} closed; frames {} used, {} "
+              "rejected, {} unexpected; mocap {} sent, {} dropped, {} blacked out; watchdog "
+              "stops {}".format(world.time, c.links_opened, c.links_closed, c.frames,
+                                c.frames_rejected, c.unexpected, world.mocap.sent,
+                                world.mocap.dropped, world.mocap.blacked_out,
+                                sum(u.watchdog_stops for u in world.unicycles.values())),
+              flush=True)
+        server.close()
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m airground_formation", description=DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -262,6 +310,28 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--plot", metavar="OUT.png", help="draw the trajectories (Figs. 6-8)")
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
     sim.set_defaults(func=cmd_simulate)
+
+    stub = sub.add_parser("stub", help="stand-in for FL-AIR, the JetBot drivers and Optitrack",
+                          description="Simulate the drone, the robots and the mocap behind the "
+                                      "sockets the real ones use (docs/protocol.md). Not a ROS "
+                                      "node.")
+    stub.add_argument("--scenario", required=True, metavar="NAME|FILE", help="start poses")
+    stub.add_argument("--host", default="127.0.0.1", help="address of the command server")
+    stub.add_argument("--command-port", type=int, default=7410, help="TCP port (7410)")
+    stub.add_argument("--mocap-host", default="127.0.0.1", help="where mocap datagrams go")
+    stub.add_argument("--mocap-port", type=int, default=7411, help="UDP port (7411)")
+    stub.add_argument("--rate", type=float, default=1.0, help="real-time factor (1.0)")
+    stub.add_argument("--duration", type=float, default=None, help="simulated seconds, then stop")
+    stub.add_argument("--mocap-rate", type=float, default=120.0, help="Hz (120)")
+    stub.add_argument("--noise", type=float, default=0.0002, help="mocap position noise, m (2e-4)")
+    stub.add_argument("--latency", type=float, default=0.0, help="mocap latency, s (0)")
+    stub.add_argument("--dropout", type=float, default=0.0, help="probability a sample is lost")
+    stub.add_argument("--blackout", type=_blackout, action="append", default=[],
+                      metavar="BODY:START:END", help="no mocap for BODY between two sim times")
+    stub.add_argument("--watchdog", type=float, default=0.25, help="command watchdog, s (0.25)")
+    stub.add_argument("--seed", type=int, default=0, help="seed of the mocap noise (0)")
+    stub.add_argument("--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING"))
+    stub.set_defaults(func=cmd_stub)
 
     rep = sub.add_parser("reproduce", help="regenerate docs/reproduction.md and its figures",
                          description="Run the 3 shapes x 3 modes of Section 4 and write the "

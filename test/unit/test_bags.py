@@ -20,7 +20,7 @@ def run_and_bag(tmp_path_factory):
     sc = dataclasses.replace(load_scenario("triangle_right"), duration=10.0)
     res = simulate(make_setup(sc, "ideal"), keep_series=True)[0]
     path = str(tmp_path_factory.mktemp("bags") / "run.bag")
-    counts = write_simulation_bag(path, res, 0.26)
+    counts = write_simulation_bag(path, res, 0.26, sc.epsilon)
     return res, path, counts
 
 

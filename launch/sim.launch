@@ -1,0 +1,82 @@
+<launch>
+  <!-- The testbed in simulation: the stub stands in for FL-AIR, the JetBots and Optitrack;
+       every other node is the one a lab runs. Time is the stub's (/use_sim_time). -->
+  <arg name="scenario" default="triangle_top" doc="shipped scenario name or scenario file"/>
+  <arg name="mode" default="ideal" doc="ideal (APF on) or no_apf (no repulsion)"/>
+  <arg name="gains" default="" doc="gains file or config; empty: the scenario's"/>
+  <arg name="rate" default="1.0" doc="real-time factor of the stub (faster than real time above 1)"/>
+  <arg name="record" default="false" doc="rosbag record into bag_dir"/>
+  <arg name="bag_dir" default="$(find airground_formation)/bags" doc="folder of recorded bags"/>
+  <arg name="rviz" default="false" doc="start rviz with config/formation.rviz"/>
+  <arg name="hold_time" default="0" doc="end the launch once the formation held this long (s); 0: never"/>
+  <arg name="duration" default="0" doc="end the launch after this many seconds of formation data; 0: never"/>
+  <arg name="noise" default="0.0002" doc="mocap position noise (m)"/>
+  <arg name="latency" default="0.0" doc="mocap latency (s)"/>
+  <arg name="dropout" default="0.0" doc="probability that a mocap sample is lost"/>
+  <arg name="watchdog" default="0.25" doc="robots' command watchdog (s)"/>
+  <arg name="stub_args" default="" doc="more stub options (e.g. --blackout g1:10:10.5)"/>
+  <arg name="command_port" default="7410"/>
+  <arg name="mocap_port" default="7411"/>
+  <arg name="respawn" default="true" doc="respawn a controller that dies"/>
+  <arg name="update_frequency" default="120" doc="relay: publish each body at most this often (Hz of sim time)"/>
+
+  <param name="/use_sim_time" value="true"/>
+
+  <node name="stub" pkg="airground_formation" type="stub" output="screen"
+        args="--scenario $(arg scenario) --rate $(arg rate) --command-port $(arg command_port)
+              --mocap-port $(arg mocap_port) --noise $(arg noise) --latency $(arg latency)
+              --dropout $(arg dropout) --watchdog $(arg watchdog) $(arg stub_args)"/>
+
+  <node name="mocap_relay" pkg="airground_formation" type="mocap_relay">
+    <param name="port" value="$(arg mocap_port)"/>
+    <param name="publish_clock" value="true"/>
+    <param name="stamp" value="sender"/>
+    <param name="update_frequency" value="$(arg update_frequency)"/>
+  </node>
+
+  <group>
+    <node name="drone_controller" pkg="airground_formation" type="drone_controller"
+          respawn="$(arg respawn)">
+      <param name="scenario" value="$(arg scenario)"/>
+      <param name="gains" value="$(arg gains)"/>
+    </node>
+    <node name="g1_controller" pkg="airground_formation" type="ground_controller"
+          respawn="$(arg respawn)">
+      <param name="role" value="g1"/>
+      <param name="scenario" value="$(arg scenario)"/>
+      <param name="gains" value="$(arg gains)"/>
+      <param name="apf" value="$(eval mode != 'no_apf')"/>
+    </node>
+    <node name="g2_controller" pkg="airground_formation" type="ground_controller"
+          respawn="$(arg respawn)">
+      <param name="role" value="g2"/>
+      <param name="scenario" value="$(arg scenario)"/>
+      <param name="gains" value="$(arg gains)"/>
+      <param name="apf" value="$(eval mode != 'no_apf')"/>
+    </node>
+    <node name="obstacles" pkg="airground_formation" type="obstacles">
+      <param name="scenario" value="$(arg scenario)"/>
+    </node>
+    <node name="formation_monitor" pkg="airground_formation" type="formation_monitor"
+          output="screen" required="$(eval float(arg('hold_time')) > 0 or float(arg('duration')) > 0)">
+      <param name="scenario" value="$(arg scenario)"/>
+      <param name="gains" value="$(arg gains)"/>
+      <param name="hold_time" value="$(arg hold_time)"/>
+      <param name="duration" value="$(arg duration)"/>
+    </node>
+  </group>
+
+  <node name="tcp_bridge" pkg="airground_formation" type="tcp_bridge">
+    <param name="host" value="127.0.0.1"/>
+    <param name="port" value="$(arg command_port)"/>
+  </node>
+
+  <node if="$(arg record)" name="recorder" pkg="rosbag" type="record"
+        args="-o $(arg bag_dir)/$(arg scenario) /vrpn_client_node/drone/pose
+              /vrpn_client_node/g1/pose /vrpn_client_node/g2/pose /vrpn_client_node/jammer/pose
+              /drone/cmd_attitude /g1/cmd_vel /g2/cmd_vel /jammer/cmd_vel /formation/error
+              /obstacles /bridge/drone/status /bridge/g1/status /bridge/g2/status"/>
+
+  <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz"
+        args="-d $(find airground_formation)/config/formation.rviz"/>
+</launch>

@@ -1,0 +1,349 @@
+"""The wire protocol between the ground station and the robots (or the stub).
+
+Every message is one *frame* (docs/protocol.md)::
+
+    offset  size  field
+    0       2     magic b"AG"
+    2       1     version (1)
+    3       1     type (FrameType)
+    4       4     sequence number, uint32, little-endian
+    8       2     payload length N, uint16, at most MAX_PAYLOAD
+    10      N     payload (fixed layout per type, little-endian)
+    10+N    4     CRC-32 (zlib) of bytes 2 .. 10+N (version to the end of the payload)
+
+UDP carries exactly one frame per datagram (mocap poses, the clock); TCP carries
+a stream of frames (robot commands), which :class:`StreamDecoder` splits,
+resynchronising on the next magic after a bad frame. Both ends validate every
+frame: a bad one raises a :class:`FrameError` subclass naming what is wrong and
+is counted and dropped by the caller, never used. Nothing is ever unpickled or
+evaluated; frame sizes are bounded.
+"""
+
+import enum
+import math
+import struct
+import zlib
+from typing import List, NamedTuple, Optional, Tuple
+
+MAGIC = b"AG"
+VERSION = 1
+HEADER = struct.Struct("<2sBBIH")  # magic, version, type, seq, length
+CRC = struct.Struct("<I")
+MAX_PAYLOAD = 128
+MAX_FRAME = HEADER.size + MAX_PAYLOAD + CRC.size
+MAX_NAME = 32
+
+#: Bodies the testbed knows (the mocap names and the robot links).
+BODIES = ("drone", "g1", "g2", "jammer")
+
+
+class FrameType(enum.IntEnum):
+    HELLO = 1        # client -> robot: u8 name length + name (which robot this link drives)
+    TWIST = 2        # ground station -> unicycle: f64 stamp, f64 v (m/s), f64 omega (rad/s)
+    ATTITUDE = 3     # ground station -> drone: f64 stamp, f64 roll phi, f64 pitch theta (rad)
+    DRONE_MODE = 4   # ground station -> drone: f64 stamp, u8 mode (DroneMode)
+    POSE = 16        # mocap -> relay: u8 name length + name, f64 stamp, x, y, z, qx, qy, qz, qw
+    CLOCK = 17       # stub -> relay: f64 simulated time (s)
+    STATUS = 32      # robot -> ground station: u8 name length + name, u8 state, f64 stamp
+
+
+class DroneMode(enum.IntEnum):
+    LAND = 0
+    TAKE_OFF = 1
+    EMERGENCY = 2
+
+
+class FrameError(ValueError):
+    """A frame that must not be used; subclasses say why."""
+
+
+class BadMagic(FrameError):
+    pass
+
+
+class BadVersion(FrameError):
+    pass
+
+
+class BadLength(FrameError):
+    pass
+
+
+class BadChecksum(FrameError):
+    pass
+
+
+class UnknownType(FrameError):
+    pass
+
+
+class BadPayload(FrameError):
+    pass
+
+
+class Frame(NamedTuple):
+    type: FrameType
+    seq: int
+    payload: bytes
+
+
+class Pose(NamedTuple):
+    name: str
+    stamp: float
+    x: float
+    y: float
+    z: float
+    qx: float
+    qy: float
+    qz: float
+    qw: float
+
+
+class Twist(NamedTuple):
+    stamp: float
+    v: float
+    omega: float
+
+
+class Attitude(NamedTuple):
+    stamp: float
+    roll: float
+    pitch: float
+
+
+class Status(NamedTuple):
+    name: str
+    state: int
+    stamp: float
+
+
+_F3 = struct.Struct("<3d")
+_F1 = struct.Struct("<d")
+_MODE = struct.Struct("<dB")
+_POSE = struct.Struct("<8d")
+_STATUS = struct.Struct("<Bd")
+
+
+def encode(frame_type: FrameType, seq: int, payload: bytes) -> bytes:
+    """One frame; raises BadLength for a payload over MAX_PAYLOAD."""
+    if len(payload) > MAX_PAYLOAD:
+        raise BadLength("payload of {} bytes exceeds {}".format(len(payload), MAX_PAYLOAD))
+    head = HEADER.pack(MAGIC, VERSION, int(frame_type), seq & 0xFFFFFFFF, len(payload))
+    body = head[2:] + payload
+    return MAGIC + body + CRC.pack(zlib.crc32(body) & 0xFFFFFFFF)
+
+
+def decode(data: bytes) -> Frame:
+    """Exactly one frame from ``data`` (a datagram); raises a FrameError subclass."""
+    frame, used = _decode_prefix(data)
+    if used != len(data):
+        raise BadLength("{} trailing bytes after the frame".format(len(data) - used))
+    return frame
+
+
+def _decode_prefix(data: bytes) -> Tuple[Frame, int]:
+    if len(data) < HEADER.size + CRC.size:
+        raise BadLength("{} bytes, shorter than a header and checksum".format(len(data)))
+    magic, version, ftype, seq, length = HEADER.unpack_from(data, 0)
+    if magic != MAGIC:
+        raise BadMagic("magic {!r} is not {!r}".format(magic, MAGIC))
+    if version != VERSION:
+        raise BadVersion("version {} is not {}".format(version, VERSION))
+    if length > MAX_PAYLOAD:
+        raise BadLength("payload length {} exceeds {}".format(length, MAX_PAYLOAD))
+    end = HEADER.size + length
+    if len(data) < end + CRC.size:
+        raise BadLength("frame of {} bytes truncated to {}".format(end + CRC.size, len(data)))
+    (crc,) = CRC.unpack_from(data, end)
+    if zlib.crc32(data[2:end]) & 0xFFFFFFFF != crc:
+        raise BadChecksum("CRC mismatch")
+    try:
+        kind = FrameType(ftype)
+    except ValueError:
+        raise UnknownType("frame type {}".format(ftype)) from None
+    return Frame(kind, seq, bytes(data[HEADER.size:end])), end + CRC.size
+
+
+class StreamDecoder:
+    """Splits a TCP byte stream into frames, skipping (and counting) bad bytes and frames."""
+
+    def __init__(self, max_buffer: int = 16 * MAX_FRAME) -> None:
+        self._buf = bytearray()
+        self.max_buffer = max_buffer
+        self.rejected = 0       # frames (or runs of garbage) dropped
+        self.errors = []        # type: List[str]  # the last few reasons, for logs
+
+    def _reject(self, reason: str) -> None:
+        self.rejected += 1
+        self.errors = (self.errors + [reason])[-8:]
+
+    def feed(self, data: bytes) -> List[Frame]:
+        """Add bytes; return the complete valid frames now available."""
+        self._buf.extend(data)
+        frames = []
+        while True:
+            start = self._buf.find(MAGIC)
+            if start < 0:
+                if len(self._buf) > 1:
+                    self._reject("garbage without a magic")
+                    del self._buf[:-1]  # keep a byte that may start the magic
+                break
+            if start > 0:
+                self._reject("{} bytes of garbage".format(start))
+                del self._buf[:start]
+            if len(self._buf) < HEADER.size:
+                break
+            length = struct.unpack_from("<H", self._buf, 8)[0]
+            if length > MAX_PAYLOAD:
+                self._reject("payload length {} exceeds {}".format(length, MAX_PAYLOAD))
+                del self._buf[:2]
+                continue
+            need = HEADER.size + length + CRC.size
+            if len(self._buf) < need:
+                break
+            try:
+                frame, used = _decode_prefix(bytes(self._buf[:need]))
+            except FrameError as exc:
+                self._reject(str(exc))
+                del self._buf[:2]  # resynchronise on the next magic
+                continue
+            del self._buf[:used]
+            frames.append(frame)
+        if len(self._buf) > self.max_buffer:
+            self._reject("buffer overflow")
+            del self._buf[:]
+        return frames
+
+
+def _finite(values, what: str) -> None:
+    for v in values:
+        if not math.isfinite(v):
+            raise BadPayload("{}: non-finite value {!r}".format(what, v))
+
+
+def _name_prefix(payload: bytes) -> Tuple[str, int]:
+    if not payload:
+        raise BadPayload("empty payload, expected a name")
+    n = payload[0]
+    if n == 0 or n > MAX_NAME or len(payload) < 1 + n:
+        raise BadPayload("bad name length {}".format(n))
+    try:
+        name = payload[1:1 + n].decode("ascii")
+    except UnicodeDecodeError:
+        raise BadPayload("name is not ASCII") from None
+    if not name.isprintable():
+        raise BadPayload("name is not printable")
+    return name, 1 + n
+
+
+def _name_bytes(name: str) -> bytes:
+    raw = name.encode("ascii")
+    if not 0 < len(raw) <= MAX_NAME:
+        raise ValueError("a name has 1 to {} ASCII characters, got {!r}".format(MAX_NAME, name))
+    return bytes([len(raw)]) + raw
+
+
+def encode_hello(seq: int, name: str) -> bytes:
+    return encode(FrameType.HELLO, seq, _name_bytes(name))
+
+
+def decode_hello(frame: Frame) -> str:
+    name, used = _name_prefix(frame.payload)
+    if used != len(frame.payload):
+        raise BadPayload("HELLO: {} extra bytes".format(len(frame.payload) - used))
+    return name
+
+
+def _unpack_fixed(frame: Frame, layout: struct.Struct, what: str, offset: int = 0) -> tuple:
+    """Unpack a fixed-size payload (after ``offset`` bytes) and check it is finite."""
+    if len(frame.payload) - offset != layout.size:
+        raise BadPayload("{} payload of {} bytes, expected {}".format(
+            what, len(frame.payload) - offset, layout.size))
+    values = layout.unpack_from(frame.payload, offset)
+    _finite([v for v in values if isinstance(v, float)], what)
+    return values
+
+
+def encode_twist(seq: int, msg: Twist) -> bytes:
+    return encode(FrameType.TWIST, seq, _F3.pack(*msg))
+
+
+def decode_twist(frame: Frame) -> Twist:
+    return Twist(*_unpack_fixed(frame, _F3, "TWIST"))
+
+
+def encode_attitude(seq: int, msg: Attitude) -> bytes:
+    return encode(FrameType.ATTITUDE, seq, _F3.pack(*msg))
+
+
+def decode_attitude(frame: Frame) -> Attitude:
+    return Attitude(*_unpack_fixed(frame, _F3, "ATTITUDE"))
+
+
+def encode_drone_mode(seq: int, stamp: float, mode: DroneMode) -> bytes:
+    return encode(FrameType.DRONE_MODE, seq, _MODE.pack(stamp, int(mode)))
+
+
+def decode_drone_mode(frame: Frame) -> Tuple[float, DroneMode]:
+    stamp, mode = _unpack_fixed(frame, _MODE, "DRONE_MODE")
+    try:
+        return stamp, DroneMode(mode)
+    except ValueError:
+        raise BadPayload("DRONE_MODE: unknown mode {}".format(mode)) from None
+
+
+def encode_pose(seq: int, pose: Pose) -> bytes:
+    return encode(FrameType.POSE, seq, _name_bytes(pose.name) + _POSE.pack(*pose[1:]))
+
+
+def decode_pose(frame: Frame) -> Pose:
+    """A pose; its numbers are *not* checked for finiteness here: the relay counts
+    and rejects NaN and implausible poses itself, as a mocap system can send them."""
+    name, used = _name_prefix(frame.payload)
+    if len(frame.payload) - used != _POSE.size:
+        raise BadPayload("POSE payload of {} bytes after the name, expected {}".format(
+            len(frame.payload) - used, _POSE.size))
+    return Pose(name, *_POSE.unpack_from(frame.payload, used))
+
+
+def encode_clock(seq: int, t: float) -> bytes:
+    return encode(FrameType.CLOCK, seq, _F1.pack(t))
+
+
+def decode_clock(frame: Frame) -> float:
+    (t,) = _unpack_fixed(frame, _F1, "CLOCK")
+    if t < 0:
+        raise BadPayload("CLOCK: negative time {!r}".format(t))
+    return t
+
+
+def encode_status(seq: int, msg: Status) -> bytes:
+    return encode(FrameType.STATUS, seq, _name_bytes(msg.name) + _STATUS.pack(msg.state, msg.stamp))
+
+
+def decode_status(frame: Frame) -> Status:
+    name, used = _name_prefix(frame.payload)
+    state, stamp = _unpack_fixed(frame, _STATUS, "STATUS", used)
+    return Status(name, state, stamp)
+
+
+class SequenceTracker:
+    """Counts frames lost or reordered on a link from their sequence numbers."""
+
+    def __init__(self) -> None:
+        self.last = None  # type: Optional[int]
+        self.lost = 0
+        self.out_of_order = 0
+
+    def accept(self, seq: int) -> bool:
+        """True when the frame is newer than the last one (older frames are dropped)."""
+        if self.last is None:
+            self.last = seq
+            return True
+        delta = (seq - self.last) & 0xFFFFFFFF
+        if delta == 0 or delta > 0x7FFFFFFF:
+            self.out_of_order += 1
+            return False
+        self.lost += delta - 1
+        self.last = seq
+        return True

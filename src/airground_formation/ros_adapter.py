@@ -1,0 +1,415 @@
+"""The thin ROS layer: each node's main() wires rospy to the library.
+
+Only the nodes in ``nodes/`` import this module (it imports rospy and the generated
+messages). Everything that is not ROS I/O lives in :mod:`station`, :mod:`links`,
+:mod:`control` and the rest of the library. Topics follow design.md section 4.
+"""
+
+import math
+import threading
+
+import rospy
+from geometry_msgs.msg import Point, PoseStamped, Twist, TwistStamped
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Bool, Empty
+from visualization_msgs.msg import Marker, MarkerArray
+
+from airground_formation import protocol
+from airground_formation.gains import load_controller_gains
+from airground_formation.links import MocapReceiver, RobotLink
+from airground_formation.msg import AttitudeCommand, FormationError, LinkStatus, ObstacleArray
+from airground_formation.plotting import desired_points
+from airground_formation.scenario import load_scenario
+from airground_formation.station import (DroneControllerCore, FormationMonitorCore,
+                                         GroundControllerCore, PoseLimits, TrackedBody)
+from airground_formation.control import GroundLimits
+
+POSE_TOPIC = "/vrpn_client_node/{}/pose"
+
+
+def _param(name, default):
+    return rospy.get_param("~" + name, default)
+
+
+def _scenario_and_gains():
+    scenario = load_scenario(_param("scenario", "triangle_top"))
+    gains = load_controller_gains(_param("gains", "") or scenario.gains_path)
+    return scenario, gains
+
+
+def _pose_limits():
+    lo = _param("arena_min", [-10.0, -10.0, -0.5])
+    hi = _param("arena_max", [10.0, 10.0, 5.0])
+    return PoseLimits(arena_min=tuple(float(v) for v in lo), arena_max=tuple(float(v) for v in hi),
+                      max_speed=float(_param("max_speed", 5.0)),
+                      stale_timeout=float(_param("stale_timeout", 0.1)))
+
+
+def _pose_tuple(msg):
+    p, q = msg.pose.position, msg.pose.orientation
+    return (msg.header.stamp.to_sec(), p.x, p.y, p.z, q.x, q.y, q.z, q.w)
+
+
+def _tracker_callback(track: TrackedBody, lock):
+    def callback(msg):
+        with lock:
+            track.update(*_pose_tuple(msg))
+    return callback
+
+
+def _fatal(what: str, exc: Exception) -> None:
+    rospy.logfatal("%s: %s", what, exc)
+    raise SystemExit(2)
+
+
+# --- mocap relay -----------------------------------------------------------------------
+
+def run_mocap_relay() -> None:
+    """UDP mocap datagrams in; /vrpn_client_node/<body>/pose (PoseStamped, frame world,
+    vrpn_client_ros conventions) out, with .../twist (velocity estimate) when
+    ~publish_twist; /clock from the stub's CLOCK datagrams when ~publish_clock; ~stale
+    flags per body."""
+    rospy.init_node("mocap_relay")
+    host, port = _param("bind", "127.0.0.1"), int(_param("port", 7411))
+    publish_clock = bool(_param("publish_clock", False))
+    use_sender_stamp = _param("stamp", "sender") == "sender"
+    publish_twist = bool(_param("publish_twist", False))
+    # As vrpn_client_ros's update_frequency: publish each body at most this often (Hz).
+    min_period = 1.0 / float(_param("update_frequency", 120.0)) - 1e-6
+    last_published = {}
+    frame_id = _param("frame_id", "world")
+    limits = _pose_limits()
+    try:
+        receiver = MocapReceiver(host, port)
+    except OSError as exc:
+        _fatal("cannot bind udp {}:{}".format(host, port), exc)
+    clock_pub = rospy.Publisher("/clock", Clock, queue_size=10) if publish_clock else None
+    tracks, pose_pubs, twist_pubs, stale_pubs = {}, {}, {}, {}
+    rospy.loginfo("mocap_relay: udp %s:%d, clock %s", host, receiver.port, publish_clock)
+    last_report = 0.0
+    while not rospy.is_shutdown():
+        for item in receiver.receive(0.05):
+            if isinstance(item, float):
+                if clock_pub is not None:
+                    clock_pub.publish(Clock(clock=rospy.Time.from_sec(item)))
+                continue
+            name = item.name
+            if name not in tracks:
+                tracks[name] = TrackedBody(limits)
+                pose_pubs[name] = rospy.Publisher(POSE_TOPIC.format(name), PoseStamped,
+                                                  queue_size=1)
+                twist_pubs[name] = rospy.Publisher("/vrpn_client_node/{}/twist".format(name),
+                                                   TwistStamped, queue_size=1)
+                stale_pubs[name] = rospy.Publisher("/vrpn_client_node/{}/stale".format(name),
+                                                   Bool, queue_size=1, latch=True)
+            stamp = item.stamp if use_sender_stamp else rospy.get_time()
+            sample = tracks[name].update(stamp, item.x, item.y, item.z, item.qx, item.qy,
+                                         item.qz, item.qw)
+            if sample is None or stamp - last_published.get(name, -1e9) < min_period:
+                continue
+            last_published[name] = stamp
+            msg = PoseStamped()
+            msg.header.stamp = rospy.Time.from_sec(stamp)
+            msg.header.frame_id = frame_id
+            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = item.x, item.y, item.z
+            o = msg.pose.orientation
+            o.x, o.y, o.z, o.w = item.qx, item.qy, item.qz, item.qw
+            pose_pubs[name].publish(msg)
+            if not publish_twist:
+                continue
+            vx, vy = tracks[name].velocity.velocity()
+            tw = TwistStamped()
+            tw.header = msg.header
+            tw.twist.linear.x, tw.twist.linear.y = vx, vy
+            twist_pubs[name].publish(tw)
+        now = rospy.get_time()
+        if now - last_report >= 0.5 or now < last_report:
+            last_report = now
+            for name, track in tracks.items():
+                stale = track.stale(now)
+                stale_pubs[name].publish(Bool(data=stale))
+                rej = track.filter.rejected
+                if rej.total:
+                    rospy.logwarn_throttle(5.0, "mocap_relay: {} rejected {} poses (non-finite {}, "
+                                           "arena {}, jump {}, quaternion {}, old {})".format(
+                                               name, rej.total, rej.non_finite, rej.out_of_arena,
+                                               rej.jump, rej.bad_quaternion, rej.old))
+            if receiver.counters.rejected:
+                rospy.logwarn_throttle(5.0, "mocap_relay: {} bad datagrams ({})".format(
+                    receiver.counters.rejected, receiver.last_error))
+    receiver.close()
+
+
+# --- controllers -----------------------------------------------------------------------
+
+def run_drone_controller() -> None:
+    """u_A = K_A z_A at 1/dt on /drone/cmd_attitude; level (0, 0) when the pose is stale."""
+    rospy.init_node("drone_controller")
+    try:
+        scenario, gains = _scenario_and_gains()
+    except Exception as exc:  # a config error: say it and stop
+        _fatal("drone_controller", exc)
+    core = DroneControllerCore(gains, scenario.target, _pose_limits())
+    lock = threading.Lock()
+    pub = rospy.Publisher("/drone/cmd_attitude", AttitudeCommand, queue_size=1)
+    rospy.Subscriber(_param("pose_topic", POSE_TOPIC.format("drone")), PoseStamped,
+                     _tracker_callback(core.drone, lock), queue_size=1)
+
+    def tick(_event):
+        with lock:
+            phi, theta, ok = core.step(rospy.get_time())
+        if not ok:
+            rospy.logwarn_throttle(2.0, "drone_controller: drone pose stale, holding level")
+        msg = AttitudeCommand()
+        msg.header.stamp = rospy.Time.now()
+        msg.header.frame_id = "flair"
+        msg.roll, msg.pitch = phi, theta
+        pub.publish(msg)
+
+    rospy.Timer(rospy.Duration(gains.model.dt), tick)
+    rospy.spin()
+
+
+def run_ground_controller() -> None:
+    """One unicycle (~role g1 or g2) at 1/dt on /<role>/cmd_vel; zero when an input is stale."""
+    rospy.init_node("ground_controller")
+    role = _param("role", "g1")
+    try:
+        scenario, gains = _scenario_and_gains()
+        limits = GroundLimits(r=gains.model.r, v_max=float(_param("v_max", 0.5)),
+                              omega_max=float(_param("omega_max", 0.5)),
+                              k_rep=float(_param("k_rep", 700.0)),
+                              d_rep=float(_param("d_rep", 5.0 * gains.model.r)),
+                              mass=float(_param("mass", 1.4)))
+        core = GroundControllerCore(role, gains, scenario.target, limits, _pose_limits(),
+                                    apf_enabled=bool(_param("apf", True)))
+    except Exception as exc:
+        _fatal("ground_controller", exc)
+    lock = threading.Lock()
+    reference = "drone" if role == "g1" else "g1"
+    pub = rospy.Publisher("/{}/cmd_vel".format(role), Twist, queue_size=1)
+    rospy.Subscriber(POSE_TOPIC.format(role), PoseStamped, _tracker_callback(core.own, lock),
+                     queue_size=1)
+    rospy.Subscriber(POSE_TOPIC.format(reference), PoseStamped,
+                     _tracker_callback(core.reference, lock), queue_size=1)
+
+    def on_obstacles(msg):
+        stamp = msg.header.stamp.to_sec()
+        static = [(p.x, p.y) for p, d in zip(msg.positions, msg.dynamic) if not d]
+        dynamic = [(p.x, p.y) for p, d in zip(msg.positions, msg.dynamic) if d]
+        with lock:
+            core.set_obstacles(static, stamp, static=True)
+            core.set_obstacles(dynamic, stamp, static=False)
+
+    rospy.Subscriber("/obstacles", ObstacleArray, on_obstacles, queue_size=1)
+
+    def tick(_event):
+        with lock:
+            v, w, ok = core.step(rospy.get_time())
+        if not ok:
+            rospy.logwarn_throttle(2.0, "%s: input pose stale, stopping", role)
+        msg = Twist()
+        msg.linear.x, msg.angular.z = v, w
+        pub.publish(msg)
+
+    rospy.Timer(rospy.Duration(gains.model.dt), tick)
+    rospy.spin()
+
+
+# --- bridge ----------------------------------------------------------------------------
+
+def run_tcp_bridge() -> None:
+    """Command topics in, protocol frames to the robots (or the stub) out, one TCP link per
+    robot, reconnecting with back-off; /bridge/<body>/status (LinkStatus) at 2 Hz."""
+    rospy.init_node("tcp_bridge")
+    host, port = _param("host", "127.0.0.1"), int(_param("port", 7410))
+    bodies = list(_param("bodies", ["drone", "g1", "g2"]))
+    links = {b: RobotLink(b, host, port, min_backoff=float(_param("min_backoff", 0.1)),
+                          max_backoff=float(_param("max_backoff", 2.0))) for b in bodies}
+    locks = {b: threading.Lock() for b in bodies}
+
+    def twist_callback(body):
+        def callback(msg):
+            with locks[body]:
+                links[body].send_twist(rospy.get_time(), msg.linear.x, msg.angular.z)
+        return callback
+
+    def mode_callback(mode):
+        def callback(_msg):
+            with locks["drone"]:
+                links["drone"].send_mode(rospy.get_time(), mode)
+        return callback
+
+    for body in bodies:
+        if body == "drone":
+            def on_attitude(msg):
+                with locks["drone"]:
+                    links["drone"].send_attitude(rospy.get_time(), msg.roll, msg.pitch)
+            rospy.Subscriber("/drone/cmd_attitude", AttitudeCommand, on_attitude, queue_size=1)
+            for topic, mode in (("takeoff", protocol.DroneMode.TAKE_OFF),
+                                ("land", protocol.DroneMode.LAND),
+                                ("emergency", protocol.DroneMode.EMERGENCY)):
+                rospy.Subscriber("/drone/" + topic, Empty, mode_callback(mode), queue_size=1)
+        else:
+            rospy.Subscriber("/{}/cmd_vel".format(body), Twist, twist_callback(body), queue_size=1)
+    status_pubs = {b: rospy.Publisher("/bridge/{}/status".format(b), LinkStatus, queue_size=1)
+                   for b in bodies}
+    was_connected = {b: False for b in bodies}
+
+    def poll(_event):
+        for body, link in links.items():
+            with locks[body]:
+                up = link.poll()
+            if up != was_connected[body]:
+                (rospy.loginfo if up else rospy.logwarn)("tcp_bridge: %s link %s", body,
+                                                         "up" if up else "down")
+                was_connected[body] = up
+
+    def status(_event):
+        for body, link in links.items():
+            msg = LinkStatus()
+            msg.header.stamp = rospy.Time.now()
+            msg.body, msg.peer = body, "{}:{}".format(host, port)
+            msg.connected = link.connected
+            msg.reconnects = max(0, link.counters.connects - 1)
+            msg.frames_sent = link.counters.frames_sent
+            msg.send_failures = link.counters.send_failures
+            msg.backoff = 0.0 if link.connected else link.backoff
+            status_pubs[body].publish(msg)
+
+    rospy.Timer(rospy.Duration(0.05), poll)
+    rospy.Timer(rospy.Duration(0.5), status)
+    rospy.on_shutdown(lambda: [link.close() for link in links.values()])
+    rospy.spin()
+
+
+# --- obstacles -------------------------------------------------------------------------
+
+def run_obstacles() -> None:
+    """Static cones of the scenario and the jammer's mocap pose as one /obstacles topic."""
+    rospy.init_node("obstacles")
+    try:
+        scenario = load_scenario(_param("scenario", "triangle_top"))
+    except Exception as exc:
+        _fatal("obstacles", exc)
+    cone_radius = float(_param("cone_radius", 0.0))
+    jammer_radius = float(_param("jammer_radius", 0.13))
+    jammer = TrackedBody(_pose_limits())
+    lock = threading.Lock()
+    rospy.Subscriber(_param("jammer_topic", POSE_TOPIC.format("jammer")), PoseStamped,
+                     _tracker_callback(jammer, lock), queue_size=1)
+    pub = rospy.Publisher("/obstacles", ObstacleArray, queue_size=1)
+
+    def tick(_event):
+        msg = ObstacleArray()
+        msg.header.stamp = rospy.Time.now()
+        msg.header.frame_id = "world"
+        for x, y in scenario.obstacles:
+            msg.positions.append(Point(x=x, y=y, z=0.0))
+            msg.radii.append(cone_radius)
+            msg.dynamic.append(False)
+        with lock:
+            fresh = not jammer.stale(rospy.get_time())
+            last = jammer.last
+        if fresh:
+            msg.positions.append(Point(x=last.x, y=last.y, z=0.0))
+            msg.radii.append(jammer_radius)
+            msg.dynamic.append(True)
+        pub.publish(msg)
+
+    rospy.Timer(rospy.Duration(0.05), tick)
+    rospy.spin()
+
+
+# --- formation monitor -----------------------------------------------------------------
+
+def _markers(scenario, now):
+    arr = MarkerArray()
+    a, r1, r2 = desired_points(scenario.target)
+    line = Marker()
+    line.header.frame_id, line.header.stamp = "world", now
+    line.ns, line.id, line.type, line.action = "desired", 0, Marker.LINE_STRIP, Marker.ADD
+    line.scale.x = 0.02
+    line.color.r = line.color.g = line.color.b = 0.0
+    line.color.a = 1.0
+    line.pose.orientation.w = 1.0
+    line.points = [Point(x=p[0], y=p[1], z=0.0) for p in (a, r1, r2)]
+    arr.markers.append(line)
+    for i, (p, rgb) in enumerate(((a, (1, 0, 0)), (r1, (0, 0, 1)), (r2, (0, 0.6, 0)))):
+        m = Marker()
+        m.header.frame_id, m.header.stamp = "world", now
+        m.ns, m.id, m.type, m.action = "goals", i, Marker.SPHERE, Marker.ADD
+        m.pose.position.x, m.pose.position.y = p
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = 0.12
+        m.color.r, m.color.g, m.color.b = rgb
+        m.color.a = 0.8
+        arr.markers.append(m)
+    for i, (x, y) in enumerate(scenario.obstacles):
+        m = Marker()
+        m.header.frame_id, m.header.stamp = "world", now
+        m.ns, m.id, m.type, m.action = "obstacles", i, Marker.CUBE, Marker.ADD
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, 0.1
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = 0.2
+        m.color.r, m.color.a = 1.0, 0.8
+        arr.markers.append(m)
+    return arr
+
+
+def run_formation_monitor() -> None:
+    """The six errors, distances, collisions and t-bar as it evolves on /formation/error;
+    rviz markers on /formation/markers. With ~hold_time > 0 it ends the launch (when the
+    launch marks it required) once the formation has held that long, and with ~duration > 0
+    after that many seconds."""
+    rospy.init_node("formation_monitor")
+    try:
+        scenario, gains = _scenario_and_gains()
+    except Exception as exc:
+        _fatal("formation_monitor", exc)
+    epsilon = float(_param("epsilon", scenario.epsilon))
+    core = FormationMonitorCore(scenario.target, gains.model.r, epsilon,
+                                d_safe=float(_param("d_safe", 0.13)), pose_limits=_pose_limits())
+    lock = threading.Lock()
+    for body in ("drone", "g1", "g2"):
+        rospy.Subscriber(POSE_TOPIC.format(body), PoseStamped,
+                         _tracker_callback(core.bodies[body], lock), queue_size=1)
+    pub = rospy.Publisher("/formation/error", FormationError, queue_size=10)
+    markers = rospy.Publisher("/formation/markers", MarkerArray, queue_size=1, latch=True)
+    hold_time = float(_param("hold_time", 0.0))
+    duration = float(_param("duration", 0.0))
+    state = {"start": None, "collisions": 0, "reported": False, "last_markers": -1e9}
+
+    def finish(reason):
+        if not state["reported"]:
+            state["reported"] = True
+            rospy.loginfo("formation_monitor: %s; collisions %d", reason, core.collisions)
+            rospy.signal_shutdown(reason)
+
+    def tick(_event):
+        now = rospy.get_time()
+        with lock:
+            sample = core.sample(now)
+        if state["start"] is None and sample is not None:
+            state["start"] = now
+        if sample is not None:
+            msg = FormationError()
+            msg.header.stamp = rospy.Time.from_sec(now)
+            msg.header.frame_id = "world"
+            (msg.e_ax, msg.e_ay, msg.e_da1x, msg.e_da1y, msg.e_d12x, msg.e_d12y) = sample.errors
+            msg.center_distance_12 = sample.center_distance_12
+            msg.collision = sample.collision
+            msg.t_bar = math.nan if sample.t_bar is None else sample.t_bar
+            msg.held_for = sample.held_for
+            pub.publish(msg)
+            if hold_time > 0 and sample.held_for >= hold_time:
+                finish("formation held for {:.1f} s, t_bar {:.2f} s".format(sample.held_for,
+                                                                            sample.t_bar))
+        if now - state["last_markers"] >= 1.0 or now < state["last_markers"]:
+            state["last_markers"] = now
+            markers.publish(_markers(scenario, rospy.Time.now()))
+        if duration > 0 and state["start"] is not None and now - state["start"] >= duration:
+            finish("duration of {:.1f} s reached".format(duration))
+
+    rospy.Timer(rospy.Duration(gains.model.dt), tick)
+    rospy.spin()

@@ -1,0 +1,211 @@
+"""The stub process: :class:`~airground_formation.stubworld.StubWorld` behind sockets.
+
+* TCP server (default 127.0.0.1:7410): one link per robot. A client sends HELLO with
+  the robot's name (``drone``, ``g1``, ``g2``, ``jammer``) within 2 s, then TWIST frames
+  (unicycles) or ATTITUDE and DRONE_MODE frames (drone). Bad frames are counted and
+  dropped; a link that says nothing valid is closed; other links are unaffected.
+* UDP (default to 127.0.0.1:7411): one POSE datagram per body per mocap sample and
+  CLOCK datagrams with the simulated time, which the relay publishes as /clock.
+
+The loop runs the physics at ``rate`` times real time. It is a plain process, not a
+ROS node; docs/protocol.md describes the frames.
+"""
+
+import logging
+import selectors
+import signal
+import socket
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Dict, Optional, Tuple
+
+from airground_formation import protocol as proto
+from airground_formation.stubworld import StubWorld
+
+LOG = logging.getLogger("airground_formation.stub")
+
+HELLO_TIMEOUT = 2.0
+MAX_CLIENTS = 16
+
+
+@dataclass
+class Link:
+    sock: socket.socket
+    peer: Tuple[str, int]
+    opened: float
+    decoder: proto.StreamDecoder = field(default_factory=proto.StreamDecoder)
+    body: Optional[str] = None
+    seq: proto.SequenceTracker = field(default_factory=proto.SequenceTracker)
+    frames: int = 0
+    bad_payloads: int = 0
+
+
+@dataclass
+class ServerCounters:
+    links_opened: int = 0
+    links_closed: int = 0
+    frames: int = 0
+    frames_rejected: int = 0
+    unexpected: int = 0
+
+
+class StubServer:
+    """Sockets and pacing around a StubWorld."""
+
+    def __init__(self, world: StubWorld, host: str = "127.0.0.1", command_port: int = 7410,
+                 mocap_addr: Tuple[str, int] = ("127.0.0.1", 7411), rate: float = 1.0,
+                 wall_clock: Callable[[], float] = time.monotonic) -> None:
+        if not rate > 0:
+            raise ValueError("rate must be positive, got {!r}".format(rate))
+        self.world = world
+        self.rate = rate
+        self.mocap_addr = mocap_addr
+        self.clock = wall_clock
+        self.selector = selectors.DefaultSelector()
+        self.listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self.listener.bind((host, command_port))
+        self.listener.listen(8)
+        self.listener.setblocking(False)
+        self.port = self.listener.getsockname()[1]
+        self.selector.register(self.listener, selectors.EVENT_READ, None)
+        self.udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.links = {}  # type: Dict[int, Link]
+        self.counters = ServerCounters()
+        self._seq = 0
+        self._next_clock = 0.0
+        self._stop = False
+
+    def stop(self, *_args) -> None:
+        self._stop = True
+
+    # --- sockets -----------------------------------------------------------------------
+    def _accept(self) -> None:
+        try:
+            sock, peer = self.listener.accept()
+        except (BlockingIOError, InterruptedError):
+            return
+        if len(self.links) >= MAX_CLIENTS:
+            sock.close()
+            return
+        sock.setblocking(False)
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self.links[sock.fileno()] = Link(sock, peer, self.clock())
+        self.selector.register(sock, selectors.EVENT_READ, sock.fileno())
+        self.counters.links_opened += 1
+        LOG.info("link from %s:%d", *peer)
+
+    def _close(self, link: Link, why: str) -> None:
+        LOG.info("closing link %s (%s): %s", link.peer, link.body, why)
+        try:
+            self.selector.unregister(link.sock)
+        except (KeyError, ValueError):
+            pass
+        self.links.pop(link.sock.fileno(), None)
+        link.sock.close()
+        self.counters.links_closed += 1
+
+    def _read(self, link: Link) -> None:
+        try:
+            data = link.sock.recv(4096)
+        except (BlockingIOError, InterruptedError):
+            return
+        except OSError as exc:
+            self._close(link, str(exc))
+            return
+        if not data:
+            self._close(link, "peer closed")
+            return
+        before = link.decoder.rejected
+        for frame in link.decoder.feed(data):
+            self._handle(link, frame)
+        self.counters.frames_rejected += link.decoder.rejected - before
+
+    def _handle(self, link: Link, frame: proto.Frame) -> None:
+        world = self.world
+        now = world.time
+        try:
+            if frame.type == proto.FrameType.HELLO:
+                name = proto.decode_hello(frame)
+                if name not in world.bodies:
+                    raise proto.BadPayload("unknown body {!r}".format(name))
+                link.body = name
+            elif link.body is None:
+                raise proto.BadPayload("command before HELLO")
+            elif not link.seq.accept(frame.seq):
+                return
+            elif frame.type == proto.FrameType.TWIST and link.body in world.unicycles:
+                msg = proto.decode_twist(frame)
+                world.unicycles[link.body].command(msg.v, msg.omega, now)
+            elif frame.type == proto.FrameType.ATTITUDE and link.body == "drone":
+                msg = proto.decode_attitude(frame)
+                world.drone.command_attitude(msg.roll, msg.pitch, now)
+            elif frame.type == proto.FrameType.DRONE_MODE and link.body == "drone":
+                world.drone.command_mode(proto.decode_drone_mode(frame)[1])
+            else:
+                self.counters.unexpected += 1
+                return
+        except proto.FrameError as exc:
+            link.bad_payloads += 1
+            self.counters.frames_rejected += 1
+            LOG.debug("rejected frame on %s: %s", link.peer, exc)
+            return
+        link.frames += 1
+        self.counters.frames += 1
+
+    def _send(self, frame: bytes) -> None:
+        try:
+            self.udp.sendto(frame, self.mocap_addr)
+        except OSError:
+            pass  # nobody listening yet: datagrams are fire and forget
+
+    def _next_seq(self) -> int:
+        self._seq = (self._seq + 1) & 0xFFFFFFFF
+        return self._seq
+
+    # --- loop ----------------------------------------------------------------------------
+    def run(self, duration: Optional[float] = None) -> None:
+        """Run until ``duration`` simulated seconds have passed, or stop() / a signal."""
+        world = self.world
+        start = self.clock()
+        sim0 = world.time
+        clock_period = 1.0 / world.config.clock_rate
+        dt = world.config.physics_dt
+        while not self._stop and (duration is None or world.time - sim0 < duration):
+            # Simulated time follows the wall clock times the rate; I/O is served between
+            # batches of physics steps, at least every 2 ms of wall time.
+            target = sim0 + (self.clock() - start) * self.rate
+            if duration is not None:
+                target = min(target, sim0 + duration)
+            wait = (world.time + dt - target) / self.rate
+            for key, _ in self.selector.select(timeout=min(max(0.0, wait), 0.002)):
+                if key.data is None:
+                    self._accept()
+                else:
+                    link = self.links.get(key.data)
+                    if link is not None:
+                        self._read(link)
+            now = self.clock()
+            for link in list(self.links.values()):
+                if link.body is None and now - link.opened > HELLO_TIMEOUT:
+                    self._close(link, "no HELLO within {} s".format(HELLO_TIMEOUT))
+            steps = 0
+            while world.time + dt <= target + 1e-12 and steps < 50:
+                steps += 1
+                for pose in world.step():
+                    self._send(proto.encode_pose(self._next_seq(), pose))
+                if world.time + 1e-12 >= self._next_clock:
+                    self._send(proto.encode_clock(self._next_seq(), world.time))
+                    self._next_clock += clock_period
+
+    def close(self) -> None:
+        for link in list(self.links.values()):
+            self._close(link, "shutdown")
+        self.selector.close()
+        self.listener.close()
+        self.udp.close()
+
+
+def install_signal_handlers(server: StubServer) -> None:
+    signal.signal(signal.SIGINT, server.stop)
+    signal.signal(signal.SIGTERM, server.stop)

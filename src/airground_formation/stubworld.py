@@ -1,0 +1,224 @@
+"""The physics of the stub that stands in for FL-AIR, the JetBot drivers and Optitrack.
+
+ROS-free and I/O-free: :mod:`airground_formation.stub` wraps it in sockets.
+
+* Drone (FL-AIR): an inner attitude loop (first-order lag, tilt limits) tracking the
+  commanded roll and pitch (phi, theta) of the paper's convention, the Z-controller (4)
+  with r_1 from an altitude PD loop, and the full translational dynamics (3) with the
+  AR.Drone 2.0's mass; take-off to a set height, landing, emergency stop (motors off);
+  a command watchdog that levels the drone when attitude commands stop.
+* Unicycles (JetBot drivers): velocity commands (v, omega) clipped to the limits of
+  Section 4, the kinematics (1), and a command watchdog that stops a robot when its
+  commands stop.
+* Optitrack: poses of every body at the mocap rate with configurable noise, latency,
+  random dropouts and scheduled blackouts.
+"""
+
+import collections
+import math
+from dataclasses import dataclass, field
+from typing import Deque, Dict, List, Optional, Tuple
+
+import numpy as np
+
+from airground_formation import models
+from airground_formation.protocol import DroneMode, Pose
+
+
+@dataclass(frozen=True)
+class StubConfig:
+    """Parameters of the stub (SI units). Defaults follow the paper and the AR.Drone 2.0."""
+
+    physics_dt: float = 0.002          # s, integration step
+    mocap_rate: float = 120.0          # Hz
+    mocap_noise: float = 0.0002        # m, std of each position coordinate
+    mocap_heading_noise: float = 0.001  # rad
+    mocap_latency: float = 0.0         # s
+    mocap_dropout: float = 0.0         # probability that a sample is lost
+    blackouts: Tuple[Tuple[str, float, float], ...] = ()  # (body, start, end) in sim time
+    clock_rate: float = 50.0           # Hz of CLOCK frames (1/dt of the controllers, or a multiple)
+    watchdog: float = 0.25             # s without commands before a robot stops
+    v_max: float = 0.5                 # m/s
+    omega_max: float = 0.5             # rad/s
+    drone_mass: float = 0.42           # kg
+    gravity: float = 9.81
+    tilt_limit: float = 0.35           # rad
+    attitude_tau: float = 0.03         # s, inner-loop time constant
+    hover_height: float = 1.0          # m
+    altitude_kp: float = 4.0           # 1/s^2, r_1 = m (kp (z_ref - z) - kd dz)
+    altitude_kd: float = 3.0           # 1/s
+    start_airborne: bool = True        # the study starts with the drone hovering
+    seed: int = 0
+
+
+class Unicycle:
+    """A JetBot: (x, y, theta), velocity commands with limits and a watchdog."""
+
+    def __init__(self, x: float, y: float, theta: float, config: StubConfig) -> None:
+        self.x, self.y, self.theta = x, y, theta
+        self.config = config
+        self.v = 0.0
+        self.omega = 0.0
+        self.last_command = -math.inf
+        self.watchdog_stops = 0
+
+    def command(self, v: float, omega: float, now: float) -> None:
+        cfg = self.config
+        self.v, self.omega = (float(x) for x in models.clip_unicycle_command(
+            v, omega, cfg.v_max, cfg.omega_max))
+        self.last_command = now
+
+    def step(self, dt: float, now: float) -> None:
+        if now - self.last_command > self.config.watchdog and (self.v or self.omega):
+            self.v = self.omega = 0.0
+            self.watchdog_stops += 1
+        self.x, self.y, self.theta = (float(c) for c in models.unicycle_step(
+            self.x, self.y, self.theta, self.v, self.omega, dt))
+
+    def pose(self) -> Tuple[float, float, float, float]:
+        """(x, y, z, yaw)."""
+        return self.x, self.y, 0.0, self.theta
+
+
+class Drone:
+    """The AR.Drone 2.0 under FL-AIR: attitude loop, Z-controller (4), dynamics (3)."""
+
+    def __init__(self, x: float, y: float, config: StubConfig) -> None:
+        self.config = config
+        airborne = config.start_airborne
+        self.pos = np.array([x, y, config.hover_height if airborne else 0.0])
+        self.vel = np.zeros(3)
+        self.phi = self.theta = 0.0          # actual attitude, paper's convention
+        self.phi_cmd = self.theta_cmd = 0.0
+        self.mode = "flying" if airborne else "landed"
+        self.z_ref = config.hover_height if airborne else 0.0
+        self.last_command = -math.inf
+        self.watchdog_levels = 0
+
+    def command_attitude(self, phi: float, theta: float, now: float) -> None:
+        lim = self.config.tilt_limit
+        self.phi_cmd = min(max(float(phi), -lim), lim)
+        self.theta_cmd = min(max(float(theta), -lim), lim)
+        self.last_command = now
+
+    def command_mode(self, mode: DroneMode) -> None:
+        if mode == DroneMode.EMERGENCY:
+            self.mode = "emergency"
+        elif mode == DroneMode.TAKE_OFF and self.mode in ("landed", "landing"):
+            self.mode, self.z_ref = "flying", self.config.hover_height
+        elif mode == DroneMode.LAND and self.mode == "flying":
+            self.mode, self.z_ref = "landing", 0.0
+
+    def step(self, dt: float, now: float) -> None:
+        cfg = self.config
+        if now - self.last_command > cfg.watchdog and (self.phi_cmd or self.theta_cmd):
+            self.phi_cmd = self.theta_cmd = 0.0   # level and hover
+            self.watchdog_levels += 1
+        if self.mode in ("landed", "emergency"):
+            self.phi = self.theta = 0.0
+            if self.mode == "emergency" and self.pos[2] > 0.0:
+                self.vel[2] -= cfg.gravity * dt   # motors off
+                self.pos = self.pos + dt * self.vel
+            if self.pos[2] <= 0.0:
+                self.pos[2] = 0.0
+                self.vel[:] = 0.0
+            return
+        a = dt / (cfg.attitude_tau + dt)
+        self.phi += a * (self.phi_cmd - self.phi)
+        self.theta += a * (self.theta_cmd - self.theta)
+        r1 = cfg.drone_mass * (cfg.altitude_kp * (self.z_ref - self.pos[2])
+                               - cfg.altitude_kd * self.vel[2])
+        thrust = models.z_controller_thrust(self.phi, self.theta, r1, cfg.drone_mass, cfg.gravity)
+        acc_xf, acc_yf, acc_z = models.drone_acceleration_full(self.phi, self.theta, thrust,
+                                                               cfg.drone_mass, cfg.gravity)
+        acc_x, acc_y = models.flair_to_world(acc_xf, acc_yf)
+        self.pos = self.pos + dt * self.vel
+        self.vel = self.vel + dt * np.array([acc_x, acc_y, acc_z])
+        if self.mode == "landing" and self.pos[2] < 0.02:
+            self.mode = "landed"
+            self.pos[2] = 0.0
+            self.vel[:] = 0.0
+
+    def pose(self) -> Tuple[float, float, float, float]:
+        return float(self.pos[0]), float(self.pos[1]), float(self.pos[2]), 0.0
+
+
+def quaternion(roll: float, pitch: float, yaw: float) -> Tuple[float, float, float, float]:
+    """(x, y, z, w) of ZYX Euler angles (REP 103)."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
+
+
+@dataclass
+class MocapCounters:
+    sent: int = 0
+    dropped: int = 0
+    blacked_out: int = 0
+
+
+class StubWorld:
+    """All bodies, stepped together; mocap samples queued with their release time."""
+
+    def __init__(self, starts: Dict[str, Tuple[float, ...]], config: StubConfig) -> None:
+        self.config = config
+        self.time = 0.0
+        self.drone = None  # type: Optional[Drone]
+        self.unicycles = {}  # type: Dict[str, Unicycle]
+        for name, start in starts.items():
+            if name == "drone":
+                self.drone = Drone(start[0], start[1], config)
+            else:
+                self.unicycles[name] = Unicycle(start[0], start[1], start[2], config)
+        self._rng = np.random.default_rng(config.seed)
+        self._next_mocap = 0.0
+        self._pending = collections.deque()  # type: Deque[Tuple[float, Pose]]
+        self.mocap = MocapCounters()
+
+    @property
+    def bodies(self) -> List[str]:
+        return (["drone"] if self.drone is not None else []) + sorted(self.unicycles)
+
+    def step(self) -> List[Pose]:
+        """Advance one physics step; return the mocap poses released at the new time."""
+        dt = self.config.physics_dt
+        if self.drone is not None:
+            self.drone.step(dt, self.time)
+        for robot in self.unicycles.values():
+            robot.step(dt, self.time)
+        self.time += dt
+        if self.time + 1e-12 >= self._next_mocap:
+            self._sample_mocap()
+            self._next_mocap += 1.0 / self.config.mocap_rate
+        out = []
+        while self._pending and self._pending[0][0] <= self.time + 1e-12:
+            out.append(self._pending.popleft()[1])
+        return out
+
+    def _blacked_out(self, name: str) -> bool:
+        return any(b == name and t0 <= self.time < t1 for b, t0, t1 in self.config.blackouts)
+
+    def _sample_mocap(self) -> None:
+        cfg = self.config
+        for name in self.bodies:
+            if self._blacked_out(name):
+                self.mocap.blacked_out += 1
+                continue
+            if cfg.mocap_dropout > 0 and self._rng.random() < cfg.mocap_dropout:
+                self.mocap.dropped += 1
+                continue
+            if name == "drone":
+                x, y, z, yaw = self.drone.pose()
+                # The drone's tilt in REP 103 terms: pitched by phi, rolled by theta (bags.py).
+                roll, pitch = self.drone.theta, self.drone.phi
+            else:
+                x, y, z, yaw = self.unicycles[name].pose()
+                roll = pitch = 0.0
+            nx, ny, nz = self._rng.normal(0.0, cfg.mocap_noise, 3) if cfg.mocap_noise else (0, 0, 0)
+            nyaw = self._rng.normal(0.0, cfg.mocap_heading_noise) if cfg.mocap_heading_noise else 0
+            q = quaternion(roll, pitch, yaw + nyaw)
+            pose = Pose(name, self.time, x + nx, y + ny, z + nz, q[0], q[1], q[2], q[3])
+            self._pending.append((self.time + cfg.mocap_latency, pose))
+            self.mocap.sent += 1
