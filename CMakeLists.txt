@@ -50,6 +50,10 @@ install(DIRECTORY config launch
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)
-  # rostests are added here as the .test files under test/ arrive:
-  # add_rostest(test/<name>.test)
+  # The suite runs them through pytest (test/integration); catkin run_tests runs them too.
+  add_rostest(test/rostest/formation_triangle_top.test)
+  add_rostest(test/rostest/formation_line_segment.test)
+  add_rostest(test/rostest/formation_triangle_right.test)
+  add_rostest(test/rostest/faster_than_real_time.test)
+  add_rostest(test/rostest/stale_mocap.test)
 endif()

@@ -268,6 +268,41 @@ def cmd_stub(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from airground_formation.analysis import analyze_bag
+    from airground_formation.scenario import load_scenario
+    check_plot_path(args.plot)
+    scenario = load_scenario(args.scenario)
+    results = []
+    for path in args.bags:
+        if not os.path.isfile(path):
+            raise AirGroundError("{}: no such bag".format(path))
+        res = analyze_bag(path, scenario, epsilon=args.eps)
+        results.append(res)
+        if args.plot:
+            from airground_formation.plotting import plot_formation
+            out = args.plot if len(args.bags) == 1 else "{}_{}{}".format(
+                os.path.splitext(args.plot)[0], len(results), os.path.splitext(args.plot)[1])
+            plot_formation(out, scenario.target, 0.18, res.drone_xy, res.g1_pose, res.g2_pose,
+                           obstacles=scenario.obstacles,
+                           title="{} ({})".format(scenario.name, os.path.basename(path)))
+    if args.json:
+        data = [r.as_dict() for r in results]
+        print(json.dumps(data[0] if len(data) == 1 else data))
+        return 0
+    for r in results:
+        print("bag {}: {} samples over {:.1f} s".format(r.path, len(r.times), r.times[-1]))
+        print("  t_bar = {}  (t_bar_1 = {}, t_bar_2 = {}; eps = {:.2f} m)".format(
+            _opt(r.t_bar), _opt(r.t_bar_1), _opt(r.t_bar_2),
+            scenario.epsilon if args.eps is None else args.eps))
+        print("  formation reached: {}; collision: {} (min centre distance G1-G2 {:.3f} m)".format(
+            "yes" if r.formation_reached else "no", "yes" if r.collided else "none",
+            r.min_center_distance_12))
+    if args.plot:
+        print("  figure written to {}".format(args.plot))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m airground_formation", description=DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -332,6 +367,16 @@ def build_parser() -> argparse.ArgumentParser:
     stub.add_argument("--seed", type=int, default=0, help="seed of the mocap noise (0)")
     stub.add_argument("--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING"))
     stub.set_defaults(func=cmd_stub)
+
+    ana = sub.add_parser("analyze", help="formation errors, t-bar and collisions from bags",
+                         description="Analyse recorded or simulated bags (rosbags; no ROS needed).")
+    ana.add_argument("bags", nargs="+", metavar="BAG")
+    ana.add_argument("--scenario", required=True, metavar="NAME|FILE",
+                     help="the scenario the bag ran (desired formation, epsilon)")
+    ana.add_argument("--eps", type=float, default=None, help="epsilon of (33) (the scenario's)")
+    ana.add_argument("--json", action="store_true", help="print JSON on stdout")
+    ana.add_argument("--plot", metavar="OUT.png", help="draw the trajectories")
+    ana.set_defaults(func=cmd_analyze)
 
     rep = sub.add_parser("reproduce", help="regenerate docs/reproduction.md and its figures",
                          description="Run the 3 shapes x 3 modes of Section 4 and write the "

@@ -171,12 +171,12 @@ class StubServer:
         sim0 = world.time
         clock_period = 1.0 / world.config.clock_rate
         dt = world.config.physics_dt
-        while not self._stop and (duration is None or world.time - sim0 < duration):
+        while not self._stop and (duration is None or world.time - sim0 < duration - 0.5 * dt):
             # Simulated time follows the wall clock times the rate; I/O is served between
             # batches of physics steps, at least every 2 ms of wall time.
             target = sim0 + (self.clock() - start) * self.rate
             if duration is not None:
-                target = min(target, sim0 + duration)
+                target = min(target, sim0 + duration + 0.5 * dt)
             wait = (world.time + dt - target) / self.rate
             for key, _ in self.selector.select(timeout=min(max(0.0, wait), 0.002)):
                 if key.data is None:

@@ -1,0 +1,67 @@
+"""The real graph: rostests of design.md section 4 (run here so that one pytest run is the
+whole suite) and a recorded run read back from its bag."""
+
+import glob
+import os
+import signal
+import subprocess
+import time
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from airground_formation.analysis import analyze_bag
+from airground_formation.scenario import load_scenario
+from airground_formation.simulation import make_setup, simulate
+
+ROSTESTS = ("formation_triangle_top.test", "formation_line_segment.test",
+            "formation_triangle_right.test", "faster_than_real_time.test", "stale_mocap.test")
+
+
+@pytest.mark.parametrize("name", ROSTESTS)
+def test_rostest(name, ros_env, tmp_path):
+    results = tmp_path / "results"
+    proc = subprocess.run(["rostest", "--results-base-dir", str(results), "airground_formation",
+                           name], env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          universal_newlines=True, timeout=600)
+    files = glob.glob(str(results / "**" / "*.xml"), recursive=True)
+    tests = failures = 0
+    for path in files:
+        root = ET.parse(path).getroot()
+        suites = [root] if root.tag == "testsuite" else root.findall("testsuite")
+        for suite in suites:
+            tests += int(suite.get("tests", 0))
+            failures += int(suite.get("failures", 0)) + int(suite.get("errors", 0))
+    summary = "\n".join(line for line in proc.stdout.splitlines()[-60:])
+    assert proc.returncode == 0, summary
+    assert tests >= 1 and failures == 0, summary
+
+
+def test_recorded_bag_is_complete_and_agrees(ros_env, tmp_path):
+    """roslaunch with record:=true until the formation has held 2 s: the bag is closed
+    (indexed, not .active), has every topic, and analyses to the monitor's result."""
+    bag_dir = tmp_path / "bags"
+    bag_dir.mkdir()
+    cmd = ["roslaunch", "airground_formation", "sim.launch", "scenario:=line_segment",
+           "rate:=3", "update_frequency:=50", "record:=true", "bag_dir:={}".format(bag_dir),
+           "hold_time:=2"]
+    proc = subprocess.run(cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          universal_newlines=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-3000:]
+    assert "formation held" in proc.stdout
+    bags = glob.glob(str(bag_dir / "*.bag"))
+    assert len(bags) == 1 and not glob.glob(str(bag_dir / "*.active")), os.listdir(bag_dir)
+    from rosbags.rosbag1 import Reader
+    with Reader(bags[0]) as reader:
+        topics = {c.topic: c.msgcount for c in reader.connections}
+    for topic in ("/vrpn_client_node/drone/pose", "/vrpn_client_node/g1/pose",
+                  "/vrpn_client_node/g2/pose", "/drone/cmd_attitude", "/g1/cmd_vel",
+                  "/g2/cmd_vel", "/formation/error", "/obstacles"):
+        assert topics.get(topic, 0) > 100, (topic, topics)
+    scenario = load_scenario("line_segment")
+    result = analyze_bag(bags[0], scenario)
+    offline = simulate(make_setup(scenario, "ideal"))[0]
+    assert result.formation_reached and not result.collided
+    # the bag starts a little after the graph: its t-bar is at most the offline one + 10 %
+    assert result.t_bar <= offline.t_bar * 1.1
+    assert result.t_bar >= offline.t_bar * 0.85

@@ -1,0 +1,74 @@
+#!/usr/bin/env python3
+"""rostest node: the live graph reaches the formation of its scenario without collision,
+with t-bar within ~tolerance of the offline study of the same scenario, and (with
+~max_wall) plays ~sim_span seconds of simulated time within that much wall time."""
+
+import math
+import sys
+import time
+import unittest
+
+import rospy
+import rostest
+from rosgraph_msgs.msg import Clock
+
+from airground_formation.msg import FormationError
+from airground_formation.scenario import load_scenario
+from airground_formation.simulation import make_setup, simulate
+
+
+class FormationTest(unittest.TestCase):
+    def test_formation(self):
+        rospy.init_node("check_formation")
+        name = rospy.get_param("~scenario")
+        hold = float(rospy.get_param("~hold", 2.0))
+        tolerance = float(rospy.get_param("~tolerance", 0.10))
+        sim_span = float(rospy.get_param("~sim_span", 0.0))
+        max_wall = float(rospy.get_param("~max_wall", 0.0))
+        scenario = load_scenario(name)
+        offline = simulate(make_setup(scenario, "ideal"))[0]
+        self.assertIsNotNone(offline.t_bar, "the offline study does not settle")
+        state = {"collision": False, "min_d12": math.inf, "t_bar": None, "held": 0.0,
+                 "n": 0, "clock0": None, "wall0": None, "span_wall": None}
+
+        def on_error(msg):
+            state["n"] += 1
+            state["collision"] |= msg.collision
+            state["min_d12"] = min(state["min_d12"], msg.center_distance_12)
+            state["t_bar"] = None if math.isnan(msg.t_bar) else msg.t_bar
+            state["held"] = msg.held_for
+
+        def on_clock(msg):
+            t = msg.clock.to_sec()
+            if state["clock0"] is None:
+                state["clock0"], state["wall0"] = t, time.monotonic()
+            elif state["span_wall"] is None and sim_span and t - state["clock0"] >= sim_span:
+                state["span_wall"] = time.monotonic() - state["wall0"]
+
+        rospy.Subscriber("/formation/error", FormationError, on_error, queue_size=50)
+        rospy.Subscriber("/clock", Clock, on_clock, queue_size=50)
+        deadline = time.monotonic() + float(rospy.get_param("~wall_timeout", 150.0))
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            done_hold = state["held"] >= hold
+            done_span = not sim_span or state["span_wall"] is not None
+            if done_hold and done_span:
+                break
+            time.sleep(0.05)
+        rospy.loginfo("check_formation %s: live t_bar %s, offline %.2f, min d12 %.3f, "
+                      "collision %s, %d samples, %s s wall for %s s sim", name, state["t_bar"],
+                      offline.t_bar, state["min_d12"], state["collision"], state["n"],
+                      state["span_wall"], sim_span)
+        self.assertGreater(state["n"], 0, "no /formation/error received")
+        self.assertGreaterEqual(state["held"], hold, "formation not held for {} s".format(hold))
+        self.assertFalse(state["collision"], "G1 and G2 collided")
+        self.assertGreater(state["min_d12"], 0.26)
+        self.assertLessEqual(abs(state["t_bar"] - offline.t_bar), tolerance * offline.t_bar,
+                             "live t_bar {:.2f} s vs offline {:.2f} s".format(state["t_bar"],
+                                                                             offline.t_bar))
+        if sim_span and max_wall:
+            self.assertIsNotNone(state["span_wall"], "{} s of sim time never passed".format(sim_span))
+            self.assertLessEqual(state["span_wall"], max_wall)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("airground_formation", "check_formation", FormationTest, sys.argv)

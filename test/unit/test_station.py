@@ -1,0 +1,205 @@
+"""Node logic without ROS: pose filtering, staleness, controllers, monitor; and the stub's
+watchdogs and links over real TCP and UDP sockets on 127.0.0.1."""
+
+import math
+import socket
+import threading
+
+import numpy as np
+import pytest
+
+from airground_formation import protocol as p
+from airground_formation.control import GroundLimits
+from airground_formation.gains import load_controller_gains
+from airground_formation.links import MocapReceiver, RobotLink
+from airground_formation.scenario import load_scenario
+from airground_formation.station import (DroneControllerCore, FormationMonitorCore,
+                                         GroundControllerCore, PoseFilter, PoseLimits,
+                                         VelocityEstimator, yaw_from_quaternion)
+from airground_formation.stub import StubServer
+from airground_formation.stubworld import StubConfig, StubWorld, quaternion
+
+LIMITS = PoseLimits()
+Q0 = (0.0, 0.0, 0.0, 1.0)
+
+
+def test_pose_filter_rejects_and_counts():
+    f = PoseFilter(LIMITS)
+    assert f.accept(0.0, 0.0, 0.0, 0.0, *Q0) is not None
+    assert f.accept(0.01, float("nan"), 0.0, 0.0, *Q0) is None
+    assert f.accept(0.02, 0.0, 50.0, 0.0, *Q0) is None
+    assert f.accept(0.03, 1.0, 0.0, 0.0, *Q0) is None       # 1 m in 30 ms: a jump
+    assert f.accept(0.04, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0) is None
+    assert f.accept(0.04, 0.01, 0.0, 0.0, *Q0) is not None
+    assert f.accept(0.03, 0.01, 0.0, 0.0, *Q0) is None      # older than the last
+    r = f.rejected
+    assert (r.non_finite, r.out_of_arena, r.jump, r.bad_quaternion, r.old) == (1, 1, 1, 1, 1)
+    assert f.accepted == 2
+
+
+def test_yaw_and_velocity():
+    for yaw in (-3.0, -0.5, 0.0, 1.0, 3.1):
+        assert yaw_from_quaternion(*quaternion(0.0, 0.0, yaw)) == pytest.approx(yaw)
+    est = VelocityEstimator(window=0.05)
+    for k in range(10):
+        est.add(k / 120.0, 0.3 * k / 120.0, -0.1 * k / 120.0)
+    assert est.velocity() == pytest.approx((0.3, -0.1))
+
+
+@pytest.fixture(scope="module")
+def setup():
+    sc = load_scenario("triangle_top")
+    return sc, load_controller_gains(sc.gains_path)
+
+
+def test_controllers_stop_on_stale_input(setup):
+    sc, gains = setup
+    drone = DroneControllerCore(gains, sc.target, LIMITS)
+    g1 = GroundControllerCore("g1", gains, sc.target, GroundLimits(), LIMITS)
+    assert drone.step(0.0)[2] is False and g1.step(0.0) == (0.0, 0.0, False)
+    for k in range(6):
+        t = k / 120.0
+        drone.drone.update(t, -2.0 + 0.01 * k, -2.0, 1.0, *Q0)
+        g1.reference.update(t, -2.0, -2.0, 1.0, *Q0)
+        g1.own.update(t, -1.5, -1.0, 0.0, *Q0)
+    phi, theta, ok = drone.step(0.05)
+    v, w, ok1 = g1.step(0.05)
+    assert ok and ok1 and (phi, theta) != (0.0, 0.0) and (v, w) != (0.0, 0.0)
+    assert drone.step(0.05 + 0.2) == (0.0, 0.0, False)   # 0.2 s after the last pose
+    assert g1.step(0.05 + 0.2) == (0.0, 0.0, False)
+
+
+def test_monitor_running_t_bar(setup):
+    sc, gains = setup
+    mon = FormationMonitorCore(sc.target, 0.18, 0.1)
+    t = sc.target
+    a = (t.drone_x, t.drone_y)
+    r1 = (a[0] + t.delta_a1_x, a[1] + t.delta_a1_y)
+    r2 = (r1[0] + t.delta_12_x, r1[1] + t.delta_12_y)
+
+    def feed(time, offset):
+        mon.bodies["drone"].update(time, a[0] + offset, a[1], 1.0, *Q0)
+        mon.bodies["g1"].update(time, r1[0] - 0.18, r1[1], 0.0, *Q0)
+        mon.bodies["g2"].update(time, r2[0] - 0.18, r2[1], 0.0, *Q0)
+        return mon.sample(time)
+
+    # samples 0.5 s apart (the pose filter refuses faster jumps)
+    assert feed(0.0, 0.5).t_bar is None
+    assert feed(0.5, 0.05).t_bar == pytest.approx(0.5)
+    s = feed(1.0, 0.0)
+    assert s.t_bar == pytest.approx(0.5) and s.held_for == pytest.approx(0.5)
+    assert max(abs(e) for e in s.errors[2:]) < 1e-12
+    assert feed(1.5, 0.2).t_bar is None and feed(2.0, 0.0).t_bar == pytest.approx(2.0)
+
+
+def _serve(world, duration):
+    server = StubServer(world, command_port=0, mocap_addr=("127.0.0.1", 9), rate=4.0)
+    thread = threading.Thread(target=server.run, kwargs={"duration": duration})
+    thread.start()
+    return server, thread
+
+
+def test_robot_stops_when_its_commands_stop():
+    """Real TCP: commands move G1; after they stop, the stub's watchdog stops it within
+    its watchdog time (0.25 s of simulated time)."""
+    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0))
+    server, thread = _serve(world, 3.0)
+    link = RobotLink("g1", "127.0.0.1", server.port)
+    xs = []
+    try:
+        last_cmd = None
+        while world.time < 1.0:
+            if link.send_twist(world.time, 0.4, 0.0):
+                last_cmd = world.time
+            threading.Event().wait(0.005)
+        stop_sent = last_cmd
+        while world.time < stop_sent + 0.6:
+            xs.append((world.time, world.unicycles["g1"].v, world.unicycles["g1"].x))
+            threading.Event().wait(0.002)
+    finally:
+        link.close()
+        thread.join()
+        server.close()
+    moving = [v for t, v, _ in xs if t < stop_sent + 0.2]
+    stopped = [v for t, v, _ in xs if t > stop_sent + 0.25 + 0.01]
+    assert moving and max(moving) == pytest.approx(0.4)
+    assert stopped and all(v == 0.0 for v in stopped)
+    assert world.unicycles["g1"].watchdog_stops == 1
+
+
+def test_stub_survives_bad_links_and_keeps_serving():
+    world = StubWorld({"g1": (0.0, 0.0, 0.0), "g2": (1.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0))
+    server, thread = _serve(world, 2.0)
+    good = RobotLink("g2", "127.0.0.1", server.port)
+    bad = socket.create_connection(("127.0.0.1", server.port))
+    try:
+        bad.sendall(b"garbage" * 100 + p.encode_twist(1, p.Twist(0, 1.0, 0)))  # no HELLO
+        bad.sendall(p.encode_hello(2, "nobody"))
+        bad.sendall(b"AG" + bytes(20))
+        while world.time < 1.0:
+            good.send_twist(world.time, 0.3, 0.0)
+            threading.Event().wait(0.005)
+    finally:
+        bad.close()
+        good.close()
+        thread.join()
+        server.close()
+    assert server.counters.frames_rejected >= 3
+    assert world.unicycles["g1"].v == 0.0 and world.unicycles["g1"].x == 0.0
+    assert world.unicycles["g2"].x > 1.0
+
+
+def test_mocap_datagrams_reach_the_receiver():
+    receiver = MocapReceiver("127.0.0.1", 0)
+    world = StubWorld({"drone": (1.0, 2.0), "g1": (0.0, 0.0, 0.5)},
+                      StubConfig(mocap_noise=0.0, mocap_heading_noise=0.0))
+    server = StubServer(world, command_port=0, mocap_addr=("127.0.0.1", receiver.port), rate=4.0)
+    thread = threading.Thread(target=server.run, kwargs={"duration": 0.5})
+    thread.start()
+    try:
+        thread.join()
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.sendto(b"not a frame", ("127.0.0.1", receiver.port))
+        sock.close()
+        items = receiver.receive(0.2)
+    finally:
+        server.close()
+        receiver.close()
+    poses = [i for i in items if isinstance(i, p.Pose)]
+    clocks = [i for i in items if isinstance(i, float)]
+    assert {q.name for q in poses} == {"drone", "g1"}
+    assert len([q for q in poses if q.name == "g1"]) == pytest.approx(60, abs=2)  # 120 Hz
+    g1 = [q for q in poses if q.name == "g1"][-1]
+    assert yaw_from_quaternion(g1.qx, g1.qy, g1.qz, g1.qw) == pytest.approx(0.5)
+    assert clocks and max(clocks) <= 0.5 + 1e-9
+    assert receiver.counters.rejected == 1
+
+
+def test_stub_and_cores_reach_formation_without_ros(setup):
+    """The stub's physics (attitude lag, full drone model, 2 ms steps) closed by the node
+    cores at 50 Hz: the formation forms, t-bar within 10 % of the offline study."""
+    from airground_formation.simulation import make_setup, simulate
+    sc, gains = setup
+    world = StubWorld({"drone": sc.drone_start, "g1": sc.g1_start, "g2": sc.g2_start},
+                      StubConfig())
+    dc = DroneControllerCore(gains, sc.target, LIMITS)
+    c1 = GroundControllerCore("g1", gains, sc.target, GroundLimits(), LIMITS)
+    c2 = GroundControllerCore("g2", gains, sc.target, GroundLimits(), LIMITS)
+    mon = FormationMonitorCore(sc.target, 0.18, sc.epsilon)
+    feeds = {"drone": (dc.drone, c1.reference, mon.bodies["drone"]),
+             "g1": (c1.own, c2.reference, mon.bodies["g1"]), "g2": (c2.own, mon.bodies["g2"])}
+    next_control, t_bar = 0.0, None
+    while world.time < 70.0:
+        for pose in world.step():
+            for track in feeds[pose.name]:
+                track.update(*pose[1:])
+        if world.time + 1e-9 >= next_control:
+            next_control += 0.02
+            world.drone.command_attitude(*dc.step(world.time)[:2], world.time)
+            world.unicycles["g1"].command(*c1.step(world.time)[:2], world.time)
+            world.unicycles["g2"].command(*c2.step(world.time)[:2], world.time)
+            s = mon.sample(world.time)
+            t_bar = s.t_bar if s is not None else None
+            assert s is None or not s.collision
+    offline = simulate(make_setup(sc, "ideal"))[0].t_bar
+    assert t_bar is not None and abs(t_bar - offline) <= 0.1 * offline
