@@ -224,7 +224,19 @@ def run_tcp_bridge() -> None:
     rospy.init_node("tcp_bridge")
     host, port = _param("host", "127.0.0.1"), int(_param("port", 7410))
     bodies = list(_param("bodies", ["drone", "g1", "g2"]))
-    links = {b: RobotLink(b, host, port, min_backoff=float(_param("min_backoff", 0.1)),
+    # ~peers: {body: "host:port"} for robots on their own hosts (a lab); else host:port.
+    peers = dict(_param("peers", {}) or {})
+    addresses = {}
+    for body in bodies:
+        text = str(peers.get(body, "{}:{}".format(host, port)))
+        peer_host, _, peer_port = text.rpartition(":")
+        try:
+            addresses[body] = (peer_host or host, int(peer_port))
+        except ValueError:
+            _fatal("tcp_bridge", ValueError("~peers/{}: expected host:port, got {!r}".format(
+                body, text)))
+    links = {b: RobotLink(b, addresses[b][0], addresses[b][1],
+                          min_backoff=float(_param("min_backoff", 0.1)),
                           max_backoff=float(_param("max_backoff", 2.0))) for b in bodies}
     locks = {b: threading.Lock() for b in bodies}
 
@@ -269,7 +281,7 @@ def run_tcp_bridge() -> None:
         for body, link in links.items():
             msg = LinkStatus()
             msg.header.stamp = rospy.Time.now()
-            msg.body, msg.peer = body, "{}:{}".format(host, port)
+            msg.body, msg.peer = body, "{}:{}".format(*addresses[body])
             msg.connected = link.connected
             msg.reconnects = max(0, link.counters.connects - 1)
             msg.frames_sent = link.counters.frames_sent

@@ -1,0 +1,71 @@
+<launch>
+  <!-- The testbed in the lab: the same nodes as sim.launch, without the stub. Poses come
+       from Optitrack (through this package's relay, or vrpn_client_ros / natnet_ros_cpp
+       publishing /vrpn_client_node/<body>/pose), commands go to the real robots over TCP.
+       Wall-clock time. See README, "Lab use". -->
+  <arg name="scenario" default="triangle_top"/>
+  <arg name="mode" default="ideal" doc="ideal or no_apf"/>
+  <arg name="gains" default="$(find airground_formation)/config/gains_experiment.yaml"/>
+  <arg name="record" default="false"/>
+  <arg name="bag_dir" default="$(find airground_formation)/bags"/>
+  <arg name="rviz" default="false"/>
+  <arg name="relay" default="true" doc="start this package's mocap relay (false with vrpn_client_ros)"/>
+  <arg name="mocap_bind" default="127.0.0.1" doc="address the relay listens on for mocap datagrams"/>
+  <arg name="mocap_port" default="7411"/>
+  <arg name="drone_peer" default="127.0.0.1:7410" doc="FL-AIR bridge on the drone's ground link"/>
+  <arg name="g1_peer" default="127.0.0.1:7410" doc="JetBot G1 driver, host:port"/>
+  <arg name="g2_peer" default="127.0.0.1:7410" doc="JetBot G2 driver, host:port"/>
+  <arg name="jammer_peer" default="127.0.0.1:7410" doc="the jammer robot's driver, host:port"/>
+  <arg name="stale_timeout" default="0.1"/>
+
+  <param name="/use_sim_time" value="false"/>
+
+  <node if="$(arg relay)" name="mocap_relay" pkg="airground_formation" type="mocap_relay">
+    <param name="bind" value="$(arg mocap_bind)"/>
+    <param name="port" value="$(arg mocap_port)"/>
+    <param name="publish_clock" value="false"/>
+    <param name="stamp" value="receipt"/>
+  </node>
+
+  <node name="drone_controller" pkg="airground_formation" type="drone_controller" respawn="true">
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="gains" value="$(arg gains)"/>
+    <param name="stale_timeout" value="$(arg stale_timeout)"/>
+  </node>
+  <node name="g1_controller" pkg="airground_formation" type="ground_controller" respawn="true">
+    <param name="role" value="g1"/>
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="gains" value="$(arg gains)"/>
+    <param name="apf" value="$(eval mode != 'no_apf')"/>
+    <param name="stale_timeout" value="$(arg stale_timeout)"/>
+  </node>
+  <node name="g2_controller" pkg="airground_formation" type="ground_controller" respawn="true">
+    <param name="role" value="g2"/>
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="gains" value="$(arg gains)"/>
+    <param name="apf" value="$(eval mode != 'no_apf')"/>
+    <param name="stale_timeout" value="$(arg stale_timeout)"/>
+  </node>
+  <node name="obstacles" pkg="airground_formation" type="obstacles">
+    <param name="scenario" value="$(arg scenario)"/>
+  </node>
+  <node name="formation_monitor" pkg="airground_formation" type="formation_monitor" output="screen">
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="gains" value="$(arg gains)"/>
+  </node>
+  <node name="tcp_bridge" pkg="airground_formation" type="tcp_bridge">
+    <rosparam param="bodies">[drone, g1, g2]</rosparam>
+    <param name="peers/drone" value="$(arg drone_peer)"/>
+    <param name="peers/g1" value="$(arg g1_peer)"/>
+    <param name="peers/g2" value="$(arg g2_peer)"/>
+    <param name="peers/jammer" value="$(arg jammer_peer)"/>
+  </node>
+
+  <node if="$(arg record)" name="recorder" pkg="rosbag" type="record"
+        args="-o $(arg bag_dir)/$(arg scenario) /vrpn_client_node/drone/pose
+              /vrpn_client_node/g1/pose /vrpn_client_node/g2/pose /vrpn_client_node/jammer/pose
+              /drone/cmd_attitude /g1/cmd_vel /g2/cmd_vel /jammer/cmd_vel /formation/error
+              /obstacles /bridge/drone/status /bridge/g1/status /bridge/g2/status"/>
+  <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz"
+        args="-d $(find airground_formation)/config/formation.rviz"/>
+</launch>

@@ -1,0 +1,31 @@
+"""Launch files parse, name only nodes that exist, and hold no machine-specific paths."""
+
+import glob
+import os
+import re
+import subprocess
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+LAUNCH = sorted(glob.glob(os.path.join(ROOT, "launch", "*.launch")))
+
+
+@pytest.mark.parametrize("path", LAUNCH, ids=os.path.basename)
+def test_launch_file_parses_and_is_portable(path, ros_env):
+    proc = subprocess.run(["roslaunch", "--nodes", path], env=ros_env, stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, universal_newlines=True, timeout=60)
+    assert proc.returncode == 0, proc.stdout
+    nodes = proc.stdout.split()
+    assert "/tcp_bridge" in nodes and "/g2_controller" in nodes
+    text = open(path).read()
+    # every file path goes through $(find ...); no absolute paths, no home folders
+    assert not re.search(r'"(/home|/work|/root|/opt|/usr)/', text)
+    for exe in re.findall(r'type="([^"]+)"', text):
+        if re.search(r'pkg="airground_formation"[^>]*type="{}"'.format(re.escape(exe)), text):
+            assert os.access(os.path.join(ROOT, "nodes", exe), os.X_OK), exe
+
+
+def test_there_are_launch_files():
+    names = {os.path.basename(p) for p in LAUNCH}
+    assert {"sim.launch", "lab.launch"} <= names
