@@ -18,6 +18,7 @@
   <arg name="command_port" default="7410"/>
   <arg name="mocap_port" default="7411"/>
   <arg name="respawn" default="true" doc="respawn a controller that dies"/>
+  <arg name="jammer" default="false" doc="the scenario has a jammer robot: bridge its /jammer/cmd_vel"/>
   <arg name="update_frequency" default="120" doc="relay: publish each body at most this often (Hz of sim time)"/>
 
   <param name="/use_sim_time" value="true"/>
@@ -69,6 +70,7 @@
   <node name="tcp_bridge" pkg="airground_formation" type="tcp_bridge">
     <param name="host" value="127.0.0.1"/>
     <param name="port" value="$(arg command_port)"/>
+    <rosparam if="$(arg jammer)" param="bodies">[drone, g1, g2, jammer]</rosparam>
   </node>
 
   <node if="$(arg record)" name="recorder" pkg="rosbag" type="record"

@@ -242,6 +242,8 @@ def cmd_stub(args: argparse.Namespace) -> int:
                         mocap_latency=args.latency, mocap_dropout=args.dropout,
                         blackouts=tuple(args.blackout), watchdog=args.watchdog, seed=args.seed)
     starts = {"drone": scenario.drone_start, "g1": scenario.g1_start, "g2": scenario.g2_start}
+    if scenario.jammer_start is not None:
+        starts["jammer"] = scenario.jammer_start
     world = StubWorld(starts, config)
     try:
         server = StubServer(world, host=args.host, command_port=args.command_port,

@@ -12,6 +12,7 @@ Schema (README, "Scenario files")::
     delta_12: [dx, dy]       # Delta_12^d
     obstacles: []            # static obstacles, [[x, y], ...]
     gains: gains_simulation.yaml   # optional, relative to config/ (or absolute)
+    jammer: {start: [x, y, theta]} # optional: a fourth robot, an obstacle driven by a person
 
 Unknown keys, missing keys, wrong lengths and non-finite numbers are
 :class:`~airground_formation.errors.ConfigError` naming the key.
@@ -35,7 +36,7 @@ DEFAULT_GAINS = "gains_simulation.yaml"
 
 _REQUIRED = ("name", "duration", "epsilon", "drone", "g1", "g2", "delta_a1", "delta_12",
              "obstacles")
-_OPTIONAL = ("gains", "description")
+_OPTIONAL = ("gains", "description", "jammer")
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,7 @@ class Scenario:
     gains_path: str
     description: str = ""
     source: Optional[str] = None
+    jammer_start: Optional[Tuple[float, float, float]] = None
 
 
 def _tuple(vec: np.ndarray) -> tuple:
@@ -93,6 +95,10 @@ def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Sce
     gains_path = next((p for p in candidates if os.path.isfile(p)), None)
     if gains_path is None:
         raise ConfigError("gains", "no such file: {}".format(" or ".join(candidates)), source)
+    jammer_start = None
+    if data.get("jammer") is not None:
+        check_keys(data["jammer"], ("start",), prefix="jammer.", source=source)
+        jammer_start = _tuple(finite_vector(data["jammer"]["start"], 3, "jammer.start", source))
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ConfigError("description", "must be a string", source)
@@ -101,7 +107,7 @@ def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Sce
                     g2_start=_tuple(starts[1]),
                     target=FormationTarget(*(_tuple(desired) + _tuple(delta_a1) + _tuple(delta_12))),
                     obstacles=obstacles, gains_path=os.path.normpath(gains_path),
-                    description=description, source=source)
+                    description=description, source=source, jammer_start=jammer_start)
 
 
 def resolve_scenario_path(name_or_file: str) -> str:

@@ -26,6 +26,9 @@ def test_good_scenario_parses(tmp_path):
     assert (sc.target.delta_a1_x, sc.target.delta_a1_y) == (-0.5, -1.0)
     assert sc.obstacles == ((0.0, -0.5),)
     assert sc.gains_path.endswith("gains_simulation.yaml")
+    assert sc.jammer_start is None
+    path.write_text(yaml.safe_dump(dict(GOOD, jammer={"start": [2.0, 0.0, 3.14]})))
+    assert load_scenario(str(path)).jammer_start == (2.0, 0.0, 3.14)
 
 
 @pytest.mark.parametrize("mutate,key", [
@@ -40,6 +43,8 @@ def test_good_scenario_parses(tmp_path):
     (lambda d: d.update(obstacles=3), "obstacles"),
     (lambda d: d.update(epsilon=0.0), "epsilon"),
     (lambda d: d.update(gains="no_such_gains.yaml"), "gains"),
+    (lambda d: d.update(jammer={"start": [0.0, 1.0]}), "jammer.start"),
+    (lambda d: d.update(jammer={"pose": [0.0, 1.0, 0.0]}), "jammer.pose"),
 ])
 def test_bad_scenarios_name_the_key(mutate, key):
     data = copy.deepcopy(GOOD)
