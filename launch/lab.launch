@@ -36,14 +36,14 @@
     <param name="role" value="g1"/>
     <param name="scenario" value="$(arg scenario)"/>
     <param name="gains" value="$(arg gains)"/>
-    <param name="apf" value="$(eval mode != 'no_apf')"/>
+    <param name="mode" value="$(arg mode)"/>
     <param name="stale_timeout" value="$(arg stale_timeout)"/>
   </node>
   <node name="g2_controller" pkg="airground_formation" type="ground_controller" respawn="true">
     <param name="role" value="g2"/>
     <param name="scenario" value="$(arg scenario)"/>
     <param name="gains" value="$(arg gains)"/>
-    <param name="apf" value="$(eval mode != 'no_apf')"/>
+    <param name="mode" value="$(arg mode)"/>
     <param name="stale_timeout" value="$(arg stale_timeout)"/>
   </node>
   <node name="obstacles" pkg="airground_formation" type="obstacles">
@@ -51,6 +51,7 @@
   </node>
   <node name="formation_monitor" pkg="airground_formation" type="formation_monitor" output="screen">
     <param name="scenario" value="$(arg scenario)"/>
+    <param name="mode" value="$(arg mode)"/>
     <param name="gains" value="$(arg gains)"/>
   </node>
   <node name="tcp_bridge" pkg="airground_formation" type="tcp_bridge">

@@ -46,14 +46,14 @@
       <param name="role" value="g1"/>
       <param name="scenario" value="$(arg scenario)"/>
       <param name="gains" value="$(arg gains)"/>
-      <param name="apf" value="$(eval mode != 'no_apf')"/>
+      <param name="mode" value="$(arg mode)"/>
     </node>
     <node name="g2_controller" pkg="airground_formation" type="ground_controller"
           respawn="$(arg respawn)">
       <param name="role" value="g2"/>
       <param name="scenario" value="$(arg scenario)"/>
       <param name="gains" value="$(arg gains)"/>
-      <param name="apf" value="$(eval mode != 'no_apf')"/>
+      <param name="mode" value="$(arg mode)"/>
     </node>
     <node name="obstacles" pkg="airground_formation" type="obstacles">
       <param name="scenario" value="$(arg scenario)"/>
@@ -63,6 +63,7 @@
       <param name="scenario" value="$(arg scenario)"/>
       <param name="gains" value="$(arg gains)"/>
       <param name="hold_time" value="$(arg hold_time)"/>
+      <param name="mode" value="$(arg mode)"/>
       <param name="duration" value="$(arg duration)"/>
     </node>
   </group>

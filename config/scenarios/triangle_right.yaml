@@ -6,8 +6,8 @@ description: Triangle Right (Section 4, Figs. 6c-8c)
 duration: 120.0
 epsilon: 0.10
 drone: {start: [-2.0, -2.5], desired: [0.0, 1.0]}
-g1: {start: [0.8, -1.2, 3.1416]}
-g2: {start: [-0.8, -1.2, 0.0]}
+g1: {start: [0.8, -1.5, 1.5708]}
+g2: {start: [-0.8, -1.5, 3.1416]}
 delta_a1: [0.0, -1.0]
 delta_12: [1.0, 0.0]
 obstacles: []

@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import math
 import os
 import sys
 from typing import List, Optional
@@ -236,8 +237,15 @@ def cmd_stub(args: argparse.Namespace) -> int:
     from airground_formation.stubworld import StubConfig, StubWorld
     logging.basicConfig(level=getattr(logging, args.log_level), format="stub: %(message)s")
     scenario = load_scenario(args.scenario)
-    if not args.rate > 0:
-        raise AirGroundError("--rate must be positive, got {}".format(args.rate))
+    checks = (("--rate", args.rate, args.rate > 0), ("--mocap-rate", args.mocap_rate,
+                                                     0 < args.mocap_rate <= 1000),
+              ("--noise", args.noise, 0 <= args.noise <= 1), ("--latency", args.latency,
+                                                             0 <= args.latency <= 1),
+              ("--dropout", args.dropout, 0 <= args.dropout < 1),
+              ("--watchdog", args.watchdog, args.watchdog > 0))
+    for flag, value, ok in checks:
+        if not (ok and math.isfinite(value)):
+            raise AirGroundError("{} out of range: {}".format(flag, value))
     config = StubConfig(mocap_rate=args.mocap_rate, mocap_noise=args.noise,
                         mocap_latency=args.latency, mocap_dropout=args.dropout,
                         blackouts=tuple(args.blackout), watchdog=args.watchdog, seed=args.seed)

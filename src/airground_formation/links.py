@@ -2,6 +2,8 @@
 the relay, and the robot links (TCP) used by the bridge."""
 
 import errno
+import os
+import select
 import socket
 import time
 from dataclasses import dataclass
@@ -21,8 +23,8 @@ class MocapReceiver:
     """Receives POSE and CLOCK datagrams; bad datagrams are counted, never returned."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 7411) -> None:
+        # No SO_REUSEADDR: a second relay on the same port must fail, not share the poses.
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self.sock.bind((host, port))
         self.port = self.sock.getsockname()[1]
         self.counters = ReceiverCounters()
@@ -68,20 +70,28 @@ class LinkCounters:
 class RobotLink:
     """One TCP link to a robot: HELLO, then command frames; reconnects with back-off.
 
-    ``send`` never blocks: when the link is down the frame is dropped (a stale command
-    is worse than none: the robot's watchdog stops it) and a reconnection is tried once
-    the back-off has passed, doubling from ``min_backoff`` to ``max_backoff``.
+    Nothing here blocks. :meth:`poll` (called from a timer) starts a non-blocking
+    connection once the back-off has passed and completes it when the socket is
+    writable; :meth:`send` only writes on an established link and otherwise drops the
+    frame (a stale command is worse than none: the robot's watchdog stops it). The
+    back-off doubles from ``min_backoff`` to ``max_backoff`` after each failure and is
+    reset only once a link has stayed up for ``stable_after`` seconds, so a peer that
+    accepts and then closes at once is not hammered.
     """
 
     def __init__(self, body: str, host: str, port: int, min_backoff: float = 0.1,
-                 max_backoff: float = 2.0, clock: Callable[[], float] = time.monotonic) -> None:
+                 max_backoff: float = 2.0, stable_after: float = 1.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self.body = body
         self.addr = (host, port)
         self.min_backoff = min_backoff
         self.max_backoff = max_backoff
+        self.stable_after = stable_after
         self.backoff = min_backoff
         self.clock = clock
         self.sock = None  # type: Optional[socket.socket]
+        self._pending = None  # type: Optional[socket.socket]
+        self.connected_since = None  # type: Optional[float]
         self.next_attempt = 0.0
         self.seq = 0
         self.counters = LinkCounters()
@@ -94,42 +104,66 @@ class RobotLink:
         self.seq = (self.seq + 1) & 0xFFFFFFFF
         return self.seq
 
+    def _failed(self, sock: Optional[socket.socket]) -> None:
+        if sock is not None:
+            sock.close()
+        self.next_attempt = self.clock() + self.backoff
+        self.backoff = min(self.max_backoff, 2.0 * self.backoff)
+
     def poll(self) -> bool:
-        """Connect if down and the back-off has passed; True when connected."""
-        if self.sock is not None:
-            return True
+        """Advance the connection; True when the link is up."""
         now = self.clock()
-        if now < self.next_attempt:
-            return False
-        try:
-            sock = socket.create_connection(self.addr, timeout=0.2)
-            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        if self.sock is not None:
+            if self.connected_since is not None and now - self.connected_since >= self.stable_after:
+                self.backoff = self.min_backoff
+            try:
+                self._check_closed()
+            except OSError:
+                self._drop()
+            return self.sock is not None
+        if self._pending is None:
+            if now < self.next_attempt:
+                return False
+            sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
             sock.setblocking(False)
-            sock.sendall(proto.encode_hello(self._next_seq(), self.body))
+            err = sock.connect_ex(self.addr)
+            if err not in (0, errno.EINPROGRESS, errno.EWOULDBLOCK, errno.EALREADY):
+                self._failed(sock)
+                return False
+            self._pending = sock
+        sock = self._pending
+        _, writable, _ = select.select([], [sock], [], 0.0)
+        if not writable:
+            if now - self.next_attempt > 2.0:  # connection attempt timed out
+                self._pending = None
+                self._failed(sock)
+            return False
+        self._pending = None
+        err = sock.getsockopt(socket.SOL_SOCKET, socket.SO_ERROR)
+        try:
+            if err:
+                raise OSError(err, os.strerror(err))
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            sock.send(proto.encode_hello(self._next_seq(), self.body))
         except OSError:
-            self.next_attempt = now + self.backoff
-            self.backoff = min(self.max_backoff, 2.0 * self.backoff)
+            self._failed(sock)
             return False
         self.sock = sock
-        self.backoff = self.min_backoff
+        self.connected_since = now
         self.counters.connects += 1
         return True
 
     def _drop(self) -> None:
-        if self.sock is not None:
-            self.sock.close()
-        self.sock = None
-        self.next_attempt = self.clock() + self.backoff
-        self.backoff = min(self.max_backoff, 2.0 * self.backoff)
+        sock, self.sock, self.connected_since = self.sock, None, None
+        self._failed(sock)
 
     def send(self, frame: bytes) -> bool:
-        if not self.poll():
+        if self.sock is None:
             return False
         try:
             sent = self.sock.send(frame)
             if sent != len(frame):
                 raise OSError(errno.EAGAIN, "partial send")
-            self._check_closed()
         except OSError:
             self.counters.send_failures += 1
             self._drop()
@@ -138,7 +172,7 @@ class RobotLink:
         return True
 
     def _check_closed(self) -> None:
-        """Notice a peer that closed the link (a read of 0 bytes)."""
+        """Notice a peer that closed the link (a read of 0 bytes); discard what it sent."""
         try:
             data = self.sock.recv(4096)
         except (BlockingIOError, InterruptedError):
@@ -156,7 +190,8 @@ class RobotLink:
         return self.send(proto.encode_drone_mode(self._next_seq(), stamp, mode))
 
     def close(self) -> None:
-        if self.sock is not None:
-            self.sock.close()
-            self.sock = None
+        for sock in (self.sock, self._pending):
+            if sock is not None:
+                sock.close()
+        self.sock = self._pending = None
 

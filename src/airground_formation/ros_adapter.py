@@ -21,7 +21,8 @@ from airground_formation.msg import AttitudeCommand, FormationError, LinkStatus,
 from airground_formation.plotting import desired_points
 from airground_formation.scenario import load_scenario
 from airground_formation.station import (DroneControllerCore, FormationMonitorCore,
-                                         GroundControllerCore, PoseLimits, TrackedBody)
+                                         GroundControllerCore, PoseLimits, StampMapper,
+                                         TrackedBody)
 from airground_formation.control import GroundLimits
 
 POSE_TOPIC = "/vrpn_client_node/{}/pose"
@@ -75,7 +76,9 @@ def run_mocap_relay() -> None:
     use_sender_stamp = _param("stamp", "sender") == "sender"
     publish_twist = bool(_param("publish_twist", False))
     # As vrpn_client_ros's update_frequency: publish each body at most this often (Hz).
-    min_period = 1.0 / float(_param("update_frequency", 120.0)) - 1e-6
+    frequency = float(_param("update_frequency", 120.0))
+    if not frequency > 0:
+        _fatal("mocap_relay", ValueError("~update_frequency must be positive"))
     last_published = {}
     frame_id = _param("frame_id", "world")
     limits = _pose_limits()
@@ -84,7 +87,16 @@ def run_mocap_relay() -> None:
     except OSError as exc:
         _fatal("cannot bind udp {}:{}".format(host, port), exc)
     clock_pub = rospy.Publisher("/clock", Clock, queue_size=10) if publish_clock else None
-    tracks, pose_pubs, twist_pubs, stale_pubs = {}, {}, {}, {}
+    bodies = [str(b) for b in _param("bodies", ["drone", "g1", "g2", "jammer"])]
+    tracks = {b: TrackedBody(limits) for b in bodies}
+    mappers = {b: StampMapper() for b in bodies}
+    pose_pubs = {b: rospy.Publisher(POSE_TOPIC.format(b), PoseStamped, queue_size=1)
+                 for b in bodies}
+    twist_pubs = {b: rospy.Publisher("/vrpn_client_node/{}/twist".format(b), TwistStamped,
+                                     queue_size=1) for b in bodies}
+    stale_pubs = {b: rospy.Publisher("/vrpn_client_node/{}/stale".format(b), Bool,
+                                     queue_size=1, latch=True) for b in bodies}
+    unknown = set()
     rospy.loginfo("mocap_relay: udp %s:%d, clock %s", host, receiver.port, publish_clock)
     last_report = 0.0
     while not rospy.is_shutdown():
@@ -95,19 +107,20 @@ def run_mocap_relay() -> None:
                 continue
             name = item.name
             if name not in tracks:
-                tracks[name] = TrackedBody(limits)
-                pose_pubs[name] = rospy.Publisher(POSE_TOPIC.format(name), PoseStamped,
-                                                  queue_size=1)
-                twist_pubs[name] = rospy.Publisher("/vrpn_client_node/{}/twist".format(name),
-                                                   TwistStamped, queue_size=1)
-                stale_pubs[name] = rospy.Publisher("/vrpn_client_node/{}/stale".format(name),
-                                                   Bool, queue_size=1, latch=True)
-            stamp = item.stamp if use_sender_stamp else rospy.get_time()
+                if name not in unknown and len(unknown) < 64:
+                    unknown.add(name)
+                    rospy.logwarn("mocap_relay: ignoring body %r (not in ~bodies)", name)
+                continue
+            stamp = item.stamp if use_sender_stamp else mappers[name].local(item.stamp,
+                                                                              rospy.get_time())
             sample = tracks[name].update(stamp, item.x, item.y, item.z, item.qx, item.qy,
                                          item.qz, item.qw)
-            if sample is None or stamp - last_published.get(name, -1e9) < min_period:
+            if sample is None:
                 continue
-            last_published[name] = stamp
+            slot = math.floor(stamp * frequency)
+            if slot == last_published.get(name):
+                continue  # one pose per 1/update_frequency slot
+            last_published[name] = slot
             msg = PoseStamped()
             msg.header.stamp = rospy.Time.from_sec(stamp)
             msg.header.frame_id = frame_id
@@ -181,8 +194,14 @@ def run_ground_controller() -> None:
                               k_rep=float(_param("k_rep", 700.0)),
                               d_rep=float(_param("d_rep", 5.0 * gains.model.r)),
                               mass=float(_param("mass", 1.4)))
+        mode = _param("mode", "ideal")
+        if mode not in ("ideal", "no_apf"):
+            raise ValueError("~mode must be ideal or no_apf, got {!r}".format(mode))
+        if role not in ("g1", "g2"):
+            raise ValueError("~role must be g1 or g2, got {!r}".format(role))
         core = GroundControllerCore(role, gains, scenario.target, limits, _pose_limits(),
-                                    apf_enabled=bool(_param("apf", True)))
+                                    apf_enabled=mode != "no_apf")
+        core.set_obstacles(scenario.obstacles, 0.0, static=True)  # cones: from the scenario
     except Exception as exc:
         _fatal("ground_controller", exc)
     lock = threading.Lock()
@@ -194,14 +213,19 @@ def run_ground_controller() -> None:
                      _tracker_callback(core.reference, lock), queue_size=1)
 
     def on_obstacles(msg):
-        stamp = msg.header.stamp.to_sec()
-        static = [(p.x, p.y) for p, d in zip(msg.positions, msg.dynamic) if not d]
+        # static cones come from the scenario itself, so a late obstacles node cannot hide them
         dynamic = [(p.x, p.y) for p, d in zip(msg.positions, msg.dynamic) if d]
         with lock:
-            core.set_obstacles(static, stamp, static=True)
-            core.set_obstacles(dynamic, stamp, static=False)
+            core.set_obstacles(dynamic, msg.header.stamp.to_sec(), static=False)
+
+    def on_halt(msg):
+        if msg.data and not core.halted:
+            rospy.logwarn("%s: halted by the formation monitor (collision, mode no_apf)", role)
+        with lock:
+            core.halted = core.halted or msg.data
 
     rospy.Subscriber("/obstacles", ObstacleArray, on_obstacles, queue_size=1)
+    rospy.Subscriber("/formation/halt", Bool, on_halt, queue_size=1)
 
     def tick(_event):
         with lock:
@@ -387,6 +411,14 @@ def run_formation_monitor() -> None:
         rospy.Subscriber(POSE_TOPIC.format(body), PoseStamped,
                          _tracker_callback(core.bodies[body], lock), queue_size=1)
     pub = rospy.Publisher("/formation/error", FormationError, queue_size=10)
+    halt_pub = rospy.Publisher("/formation/halt", Bool, queue_size=1, latch=True)
+    halt_on_collision = _param("mode", "ideal") == "no_apf"
+
+    def on_command(_msg):
+        with lock:
+            core.engage(rospy.get_time())
+
+    rospy.Subscriber("/drone/cmd_attitude", AttitudeCommand, on_command, queue_size=1)
     markers = rospy.Publisher("/formation/markers", MarkerArray, queue_size=1, latch=True)
     hold_time = float(_param("hold_time", 0.0))
     duration = float(_param("duration", 0.0))
@@ -414,6 +446,11 @@ def run_formation_monitor() -> None:
             msg.t_bar = math.nan if sample.t_bar is None else sample.t_bar
             msg.held_for = sample.held_for
             pub.publish(msg)
+            if sample.collision and halt_on_collision and not state.get("halted"):
+                state["halted"] = True
+                rospy.logwarn("formation_monitor: collision at %.2f s: halting the ground robots "
+                              "(mode no_apf)", now)
+                halt_pub.publish(Bool(data=True))
             if hold_time > 0 and sample.held_for >= hold_time:
                 finish("formation held for {:.1f} s, t_bar {:.2f} s".format(sample.held_for,
                                                                             sample.t_bar))

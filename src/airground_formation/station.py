@@ -31,6 +31,32 @@ class Sample(NamedTuple):
     yaw: float
 
 
+class StampMapper:
+    """Maps a sender's capture stamps to the local clock: local = sender + offset.
+
+    The offset is the smallest (receipt - sender) seen, the transport delay of the
+    quickest datagram, so stamps keep the sender's spacing even when datagrams are
+    handled in bursts; it follows a changed clock after ``reset_after`` s of larger
+    values (or at once when a datagram arrives "before" it was sent).
+    """
+
+    def __init__(self, reset_after: float = 5.0) -> None:
+        self.offset = None  # type: Optional[float]
+        self.reset_after = reset_after
+        self._since = None  # type: Optional[float]
+
+    def local(self, sender_stamp: float, receipt: float) -> float:
+        delay = receipt - sender_stamp
+        if self.offset is None or delay < self.offset:
+            self.offset, self._since = delay, receipt
+        elif delay > self.offset + 0.5:
+            if self._since is not None and receipt - self._since > self.reset_after:
+                self.offset, self._since = delay, receipt
+        else:
+            self._since = receipt
+        return sender_stamp + self.offset
+
+
 class VelocityEstimator:
     """Velocity from recent positions: least-squares slope over a short time window."""
 
@@ -67,6 +93,7 @@ class PoseLimits:
     arena_max: Tuple[float, float, float] = (10.0, 10.0, 5.0)
     max_speed: float = 5.0      # m/s between consecutive samples
     stale_timeout: float = 0.1  # s without a valid pose: the body is stale
+    restart_jump: float = 1.0   # s: a stamp this much older than the last means a restart
 
 
 @dataclass
@@ -106,6 +133,8 @@ class PoseFilter:
             self.rejected.bad_quaternion += 1
             return None
         last = self.last
+        if last is not None and stamp < last.stamp - self.limits.restart_jump:
+            last = None  # the source restarted (its clock went back): start afresh
         if last is not None:
             dt = stamp - last.stamp
             if dt <= 0.0:
@@ -192,6 +221,7 @@ class GroundControllerCore:
         self.dynamic_obstacles = np.zeros((0, 2))
         self.dynamic_stamp = -math.inf
         self.obstacle_timeout = obstacle_timeout
+        self.halted = False  # set by a supervisor (no_apf: a collision halts the robots)
 
     def set_obstacles(self, positions: Sequence[Sequence[float]], stamp: float,
                       static: bool) -> None:
@@ -208,8 +238,9 @@ class GroundControllerCore:
         return np.vstack([self.static_obstacles, dyn])
 
     def step(self, now: float) -> Tuple[float, float, bool]:
-        """(v, omega, ok): zero and ok=False when its own or the reference pose is stale."""
-        if self.own.stale(now) or self.reference.stale(now):
+        """(v, omega, ok): zero and ok=False when its own or the reference pose is stale,
+        or when halted."""
+        if self.halted or self.own.stale(now) or self.reference.stale(now):
             return 0.0, 0.0, False
         me, ref = self.own.last, self.reference.last
         r = self.limits.r
@@ -253,6 +284,14 @@ class FormationMonitorCore:
         self.settled_since = None  # type: Optional[float]
         self.collisions = 0
         self._in_collision = False
+
+    def engage(self, now: float) -> None:
+        """Mark the start of the run (t = 0 of t-bar): the first command of a controller.
+
+        The robots stand still until commanded, so this is when the formation starts to
+        move; without a call, the first complete set of poses is the start."""
+        if self.start is None:
+            self.start = now
 
     def sample(self, now: float) -> Optional[FormationSample]:
         """The formation at ``now``; None until every body has a pose, or when one is stale."""

@@ -94,12 +94,13 @@ def reproduction_table(runs: int, seed: int, figures_dir: Optional[str], doc_dir
             if paper is not None and res.t_bar is not None:
                 dev = "{:+.1f} %".format(100.0 * (res.t_bar - paper) / paper)
             coll = "yes, at {:.2f} s".format(res.first_collision_time) if res.collided else "no"
-            rows.append("| {} | {} | {} | {} | {} | {} | {} | {} | {} |".format(
+            rows.append("| {} | {} | {} | {} | {} | {} | {} | {:.3f} | {} | {} |".format(
                 name, mode, _fmt(paper) if paper is not None else "not reached",
                 "yes" if paper_coll else "no", _fmt(res.t_bar) if res.t_bar is not None
-                else "not reached", dev, coll, mc or "", fig))
+                else "not reached", dev, coll, res.min_center_distance_12, mc or "", fig))
     head = ("| shape | mode | paper t̄ (s) | paper collision | our t̄ (s) | vs paper | our collision "
-            "| Monte Carlo (disturbed) | figure |\n|---|---|---|---|---|---|---|---|---|")
+            "| min centre distance G1-G2 (m) | Monte Carlo (disturbed) | figure |\n"
+            "|---|---|---|---|---|---|---|---|---|---|")
     return head + "\n" + "\n".join(rows) + "\n"
 
 
@@ -135,11 +136,14 @@ The paper gives no numeric initial positions, and its figures are not in this re
 the scenario files choose them from the text: the ground robots start on the side of the
 arena away from the drone's goal; in Triangle Top each starts on its own side (Fig. 7a shows no
 clash without APF); in Line Segment and Triangle Right their goals make their paths cross,
-which Figs. 7b-7c show ends in a collision without APF. The drone dominates t-bar: its slowest
+which Figs. 7b-7c show ends in a collision without APF. Among such starts, those where the
+APF run keeps the centres furthest apart were taken (a small grid of symmetric starts was
+searched for that margin only; the t-bar values played no part), because the live graph,
+with its timing jitter, must not collide either. The drone dominates t-bar: its slowest
 closed-loop pole 0.9988 (32) is a time constant of 0.02 / (1 - 0.9988) = 16.7 s, so t-bar grows
-by about 16.7 s ln(e0'/e0) with the drone's initial offset e0. The drone starts 3 m
-(Triangle Top) and 3.5 m (the other two) from its goal along y, the paper's two t-bar values
-being 4.6 s apart. These were chosen once, by this reasoning, and not tuned run by run.
+by about 16.7 s ln(e0'/e0) with the drone's initial offset e0 along its slowest axis. The
+drone starts at (-2, -2) (Triangle Top) and (-2, -2.5) (the other two), its goal being (0, 1):
+3 m and 3.5 m along y (and 2 m along x), the paper's two t-bar values being 4.6 s apart. These were chosen once, by this reasoning, and not tuned run by run.
 
 ## Results
 

@@ -109,7 +109,7 @@ def test_robot_stops_when_its_commands_stop():
     try:
         last_cmd = None
         while world.time < 1.0:
-            if link.send_twist(world.time, 0.4, 0.0):
+            if link.poll() and link.send_twist(world.time, 0.4, 0.0):
                 last_cmd = world.time
             threading.Event().wait(0.005)
         stop_sent = last_cmd
@@ -137,6 +137,7 @@ def test_stub_survives_bad_links_and_keeps_serving():
         bad.sendall(p.encode_hello(2, "nobody"))
         bad.sendall(b"AG" + bytes(20))
         while world.time < 1.0:
+            good.poll()
             good.send_twist(world.time, 0.3, 0.0)
             threading.Event().wait(0.005)
     finally:
@@ -147,6 +148,135 @@ def test_stub_survives_bad_links_and_keeps_serving():
     assert server.counters.frames_rejected >= 3
     assert world.unicycles["g1"].v == 0.0 and world.unicycles["g1"].x == 0.0
     assert world.unicycles["g2"].x > 1.0
+
+
+def test_commands_before_hello_or_for_unknown_bodies_are_refused():
+    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0))
+    server, thread = _serve(world, 1.0)
+    try:
+        a = socket.create_connection(("127.0.0.1", server.port))
+        a.sendall(p.encode_twist(1, p.Twist(0, 0.5, 0)))          # before HELLO
+        b = socket.create_connection(("127.0.0.1", server.port))
+        b.sendall(p.encode_hello(1, "g7") + p.encode_twist(2, p.Twist(0, 0.5, 0)))
+        thread.join()
+    finally:
+        a.close()
+        b.close()
+        server.close()
+    assert server.counters.frames_rejected == 3  # the two TWISTs and the bad HELLO
+    assert world.unicycles["g1"].x == 0.0
+
+
+def test_link_backs_off_from_a_peer_that_closes_at_once():
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(16)
+    port = listener.getsockname()[1]
+    stop = threading.Event()
+
+    def closer():
+        listener.settimeout(0.05)
+        while not stop.is_set():
+            try:
+                conn, _ = listener.accept()
+                conn.close()
+            except socket.timeout:
+                pass
+
+    thread = threading.Thread(target=closer)
+    thread.start()
+    link = RobotLink("g1", "127.0.0.1", port, min_backoff=0.1, max_backoff=2.0)
+    try:
+        t_end = threading.Event()
+        for _ in range(600):  # 3 s at 200 Hz
+            link.poll()
+            t_end.wait(0.005)
+    finally:
+        stop.set()
+        thread.join()
+        listener.close()
+        link.close()
+    # attempts at about 0, 0.1, 0.3, 0.7, 1.5 s and 3.1 s: the back-off doubles
+    assert 3 <= link.counters.connects <= 6
+    assert link.backoff >= 1.6
+
+
+def test_link_reconnects_after_the_peer_restarts():
+    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0))
+    server, thread = _serve(world, 0.5)
+    link = RobotLink("g1", "127.0.0.1", server.port, min_backoff=0.05, max_backoff=0.2)
+    port = server.port
+    while thread.is_alive():
+        link.poll()
+        link.send_twist(world.time, 0.1, 0.0)
+        threading.Event().wait(0.005)
+    server.close()
+    for _ in range(40):
+        link.poll()
+        link.send_twist(0.0, 0.1, 0.0)
+        threading.Event().wait(0.005)
+    assert not link.connected
+    world2 = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0))
+    server2 = StubServer(world2, command_port=port, mocap_addr=("127.0.0.1", 9), rate=4.0)
+    thread2 = threading.Thread(target=server2.run, kwargs={"duration": 1.0})
+    thread2.start()
+    while thread2.is_alive():
+        link.poll()
+        link.send_twist(world2.time, 0.1, 0.0)
+        threading.Event().wait(0.005)
+    server2.close()
+    link.close()
+    assert link.counters.connects == 2 and world2.unicycles["g1"].x > 0.0
+
+
+def test_second_relay_on_the_same_port_fails():
+    first = MocapReceiver("127.0.0.1", 0)
+    try:
+        with pytest.raises(OSError):
+            MocapReceiver("127.0.0.1", first.port)
+    finally:
+        first.close()
+
+
+def test_drone_modes_watchdog_and_tilt_limit():
+    cfg = StubConfig(mocap_noise=0.0)
+    world = StubWorld({"drone": (0.0, 0.0)}, cfg)
+    drone = world.drone
+    drone.command_attitude(1.0, -1.0, 0.0)
+    assert (drone.phi_cmd, drone.theta_cmd) == (cfg.tilt_limit, -cfg.tilt_limit)
+    for _ in range(int(0.2 / cfg.physics_dt)):
+        world.step()
+    assert drone.phi > 0.3 and drone.pos[0] > 0.0  # ddx^I = g phi: it moves towards +x
+    for _ in range(int(0.2 / cfg.physics_dt)):
+        world.step()
+    assert (drone.phi_cmd, drone.theta_cmd) == (0.0, 0.0) and drone.watchdog_levels == 1
+    drone.command_mode(p.DroneMode.LAND)
+    for _ in range(int(5.0 / cfg.physics_dt)):
+        world.step()
+    assert drone.mode == "landed" and drone.pos[2] == 0.0
+    drone.command_mode(p.DroneMode.TAKE_OFF)
+    for _ in range(int(5.0 / cfg.physics_dt)):
+        world.step()
+    assert drone.mode == "flying" and abs(drone.pos[2] - cfg.hover_height) < 0.05
+    drone.command_mode(p.DroneMode.EMERGENCY)
+    for _ in range(int(2.0 / cfg.physics_dt)):
+        world.step()
+    assert drone.mode == "emergency" and drone.pos[2] == 0.0
+
+
+def test_mocap_latency_dropout_and_blackout():
+    cfg = StubConfig(mocap_noise=0.0, mocap_latency=0.05, mocap_dropout=0.5,
+                     blackouts=(("g2", 0.5, 1.0),), seed=3)
+    world = StubWorld({"g1": (0.0, 0.0, 0.0), "g2": (1.0, 0.0, 0.0)}, cfg)
+    out = []
+    while world.time < 1.5:
+        out.extend((world.time, pose) for pose in world.step())
+    lags = [t - pose.stamp for t, pose in out]
+    assert min(lags) >= 0.05 - 1e-9 and max(lags) < 0.05 + cfg.physics_dt + 1e-9
+    g1 = [pose for _, pose in out if pose.name == "g1"]
+    assert 0.3 * 180 < len(g1) < 0.7 * 180  # about half of 1.5 s x 120 Hz
+    assert not [pose for _, pose in out if pose.name == "g2" and 0.5 <= pose.stamp < 1.0]
+    assert world.mocap.blacked_out == 60 and world.mocap.dropped > 0
 
 
 def test_mocap_datagrams_reach_the_receiver():

@@ -1,0 +1,63 @@
+#!/usr/bin/env python3
+"""rostest node: in mode no_apf a scenario whose paths cross ends in a collision, after
+which both ground robots are halted (zero commands) for the rest of the run, as in the
+offline study; the collision comes within ~margin s of the study's."""
+
+import math
+import sys
+import time
+import unittest
+
+import rospy
+import rostest
+from geometry_msgs.msg import Twist
+
+from airground_formation.msg import FormationError
+from airground_formation.scenario import load_scenario
+from airground_formation.simulation import make_setup, simulate
+
+
+class HaltTest(unittest.TestCase):
+    def test_collision_halts_the_ground_robots(self):
+        rospy.init_node("check_halt")
+        name = rospy.get_param("~scenario")
+        margin = float(rospy.get_param("~margin", 2.0))
+        offline = simulate(make_setup(load_scenario(name), "no_apf"))[0]
+        self.assertTrue(offline.collided)
+        state = {"collision_at": None, "start": None, "t_bar": None}
+        cmds = {"g1": [], "g2": []}
+
+        def on_error(msg):
+            t = msg.header.stamp.to_sec()
+            state["start"] = t if state["start"] is None else state["start"]
+            if msg.collision and state["collision_at"] is None:
+                state["collision_at"] = t
+            state["t_bar"] = None if math.isnan(msg.t_bar) else msg.t_bar
+
+        def on_cmd(body):
+            def callback(msg):
+                cmds[body].append((rospy.get_time(), msg.linear.x, msg.angular.z))
+            return callback
+
+        rospy.Subscriber("/formation/error", FormationError, on_error, queue_size=50)
+        rospy.Subscriber("/g1/cmd_vel", Twist, on_cmd("g1"), queue_size=100)
+        rospy.Subscriber("/g2/cmd_vel", Twist, on_cmd("g2"), queue_size=100)
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline:
+            hit = state["collision_at"]
+            if hit is not None and rospy.get_time() > hit + 10.0:
+                break
+            time.sleep(0.05)
+        hit = state["collision_at"]
+        self.assertIsNotNone(hit, "no collision without APF")
+        self.assertLess(abs((hit - state["start"]) - offline.first_collision_time), margin)
+        for body in ("g1", "g2"):
+            after = [(v, w) for t, v, w in cmds[body] if t > hit + 0.2]
+            self.assertGreater(len(after), 100)
+            self.assertTrue(all(v == 0.0 and w == 0.0 for v, w in after),
+                            "{} moved after the collision".format(body))
+        self.assertIsNone(state["t_bar"], "the formation cannot be reached once halted")
+
+
+if __name__ == "__main__":
+    rostest.rosrun("airground_formation", "check_halt", HaltTest, sys.argv)
