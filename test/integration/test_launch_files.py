@@ -13,11 +13,15 @@ LAUNCH = sorted(glob.glob(os.path.join(ROOT, "launch", "*.launch")))
 
 @pytest.mark.parametrize("path", LAUNCH, ids=os.path.basename)
 def test_launch_file_parses_and_is_portable(path, ros_env):
-    proc = subprocess.run(["roslaunch", "--nodes", path], env=ros_env, stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, universal_newlines=True, timeout=60)
+    extra = ["bag:=/tmp/x.bag"] if path.endswith("replay.launch") else []
+    proc = subprocess.run(["roslaunch", "--nodes", path] + extra, env=ros_env,
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          universal_newlines=True, timeout=60)
     assert proc.returncode == 0, proc.stdout
     nodes = proc.stdout.split()
-    assert "/tcp_bridge" in nodes and "/g2_controller" in nodes
+    assert "/formation_monitor" in nodes
+    if not extra:
+        assert "/tcp_bridge" in nodes and "/g2_controller" in nodes
     text = open(path).read()
     # every file path goes through $(find ...); no absolute paths, no home folders
     assert not re.search(r'"(/home|/work|/root|/opt|/usr)/', text)
@@ -28,4 +32,4 @@ def test_launch_file_parses_and_is_portable(path, ros_env):
 
 def test_there_are_launch_files():
     names = {os.path.basename(p) for p in LAUNCH}
-    assert {"sim.launch", "lab.launch"} <= names
+    assert {"sim.launch", "lab.launch", "replay.launch"} <= names

@@ -1,0 +1,23 @@
+<launch>
+  <!-- Replay a recorded (or simulated) bag: rosbag play with its clock, the formation
+       monitor recomputing the errors, and rviz. -->
+  <arg name="bag" doc="path of the bag to play"/>
+  <arg name="scenario" default="triangle_top" doc="the scenario the bag ran"/>
+  <arg name="gains" default=""/>
+  <arg name="rate" default="1.0" doc="playback rate"/>
+  <arg name="start" default="0" doc="seconds into the bag to start at"/>
+  <arg name="rviz" default="true"/>
+
+  <param name="/use_sim_time" value="true"/>
+  <node name="player" pkg="rosbag" type="play" required="true"
+        args="--clock -r $(arg rate) -s $(arg start) $(arg bag)
+              --topics /vrpn_client_node/drone/pose /vrpn_client_node/g1/pose
+              /vrpn_client_node/g2/pose /vrpn_client_node/jammer/pose /drone/cmd_attitude
+              /g1/cmd_vel /g2/cmd_vel /obstacles"/>
+  <node name="formation_monitor" pkg="airground_formation" type="formation_monitor" output="screen">
+    <param name="scenario" value="$(arg scenario)"/>
+    <param name="gains" value="$(arg gains)"/>
+  </node>
+  <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz"
+        args="-d $(find airground_formation)/config/formation.rviz"/>
+</launch>
