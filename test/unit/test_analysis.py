@@ -170,6 +170,18 @@ def test_unindexed_bag_is_recovered(sim_bag, tmp_path):
     assert res.times[-1] == pytest.approx(70.0, abs=0.01)
 
 
+def test_damaged_index_is_recovered(sim_bag, tmp_path):
+    path, sim = sim_bag
+    data = bytearray(open(path, "rb").read())
+    pos = data.index(b"index_pos=") + len(b"index_pos=")
+    index_pos = struct.unpack_from("<Q", data, pos)[0]
+    data[index_pos:] = os.urandom(len(data) - index_pos)  # the connection and chunk records
+    bad = str(tmp_path / "index.bag")
+    open(bad, "wb").write(bytes(data))
+    res = analyze_bag(bad, SC)
+    assert res.t_bar == pytest.approx(sim.t_bar, abs=0.02)
+
+
 def test_damaged_chunk_and_garbage(sim_bag, tmp_path):
     path, _ = sim_bag
     data = bytearray(open(path, "rb").read())
