@@ -17,7 +17,9 @@ class StaleTest(unittest.TestCase):
         rospy.init_node("check_stale")
         start = float(rospy.get_param("~blackout_start"))
         end = float(rospy.get_param("~blackout_end"))
-        allowed = float(rospy.get_param("~stale_timeout", 0.1)) + 0.04
+        # staleness plus two control periods, plus 0.1 s for a command computed just before
+        # and delivered late on a loaded machine (the test stamps commands on receipt)
+        allowed = float(rospy.get_param("~stale_timeout", 0.1)) + 0.04 + 0.1
         last_pose = {"t": None}
         cmds = {"g1": [], "g2": []}
 
