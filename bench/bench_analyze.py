@@ -78,6 +78,7 @@ def main() -> int:
     t0 = time.perf_counter()
     m = baseline(big)
     base = time.perf_counter() - t0
+    analyze_bag(small, scenario)  # warm-up: numba compiles the array versions once
     peaks = {}
     times = {}
     for label, path in (("big", big), ("small", small)):
@@ -94,15 +95,16 @@ def main() -> int:
     print("  rosbags Reader + deserialise every message: {:.2f} s for {} messages".format(base, m))
     print("  analyze: {:.2f} s ({:.1f}x faster) [target >= 5x: {}]".format(
         untraced, ratio, "met" if ratio >= 5 else "MISSED"))
-    print("  peak traced memory of analyze: {:.1f} MB ({:g} min bag), {:.1f} MB ({:g} min bag); "
-          "the poses themselves take {:.1f} MB".format(
-              peaks["big"] / 1e6, args.minutes, peaks["small"] / 1e6, args.minutes / 5,
-              n * 9 * 8 / 1e6))
+    bounded = peaks["big"] < 1.5 * peaks["small"]
+    print("  peak traced memory of analyze (after a warm-up): {:.1f} MB ({:g} min bag), {:.1f} MB "
+          "({:g} min bag) [bounded, not growing with the bag: {}]; all the poses would take "
+          "{:.1f} MB".format(peaks["big"] / 1e6, args.minutes, peaks["small"] / 1e6,
+                             args.minutes / 5, "met" if bounded else "MISSED", n * 9 * 8 / 1e6))
     if not args.keep:
         for path in (big, small):
             os.remove(path)
         os.rmdir(folder)
-    return 0 if ratio >= 5 else 1
+    return 0 if ratio >= 5 and bounded else 1
 
 
 if __name__ == "__main__":

@@ -3,7 +3,10 @@
 No ROS needed: :mod:`airground_formation.bagfile` reads the poses chunk by chunk (and
 recovers what it can from unindexed or truncated bags). The six errors of (33) are
 formed at every drone pose from the newest pose of each ground robot, with the library's
-own error functions, and t-bar, t-bar_1, t-bar_2 with :mod:`settling`.
+own error functions, batch by batch as the chunks arrive. Memory is a chunk, the
+accumulators and a decimated copy of the trajectories for the figure (at most
+``MAX_PLOT_POINTS`` samples), whatever the length of the bag. t-bar follows (33): the time
+of the first sample after the last one at which some |error| >= eps.
 """
 
 import csv
@@ -64,20 +67,22 @@ def intervals(times: np.ndarray, mask: np.ndarray) -> List[Tuple[float, Optional
 @dataclass
 class BagAnalysis:
     path: str
-    times: np.ndarray          # s from the first message of the bag, at each drone pose
-    errors: np.ndarray         # [N, 6], the order of (33)
-    center_distance_12: np.ndarray
-    drone_xy: np.ndarray
-    g1_pose: np.ndarray        # [N, 3] x, y, yaw
-    g2_pose: np.ndarray
-    jammer_xy: np.ndarray      # [M, 2] (empty without a jammer)
     epsilon: float
+    samples: int
+    start: float                 # s from the first message: the first drone sample used
+    end: float
+    final_errors: Tuple[float, ...]
     t_bar: Optional[float]
     t_bar_1: Optional[float]
     t_bar_2: Optional[float]
+    min_center_distance_12: float
     collision_intervals: List[Tuple[float, Optional[float]]]
     broken_intervals: List[Tuple[float, Optional[float]]]
     min_obstacle_distance: Dict[str, Dict[str, float]]
+    plot_drone_xy: np.ndarray    # decimated trajectories, for the figure
+    plot_g1_pose: np.ndarray
+    plot_g2_pose: np.ndarray
+    plot_jammer_xy: np.ndarray
     report: ReadReport = field(default_factory=ReadReport)
     window: Tuple[Optional[float], Optional[float]] = (None, None)
 
@@ -89,10 +94,6 @@ class BagAnalysis:
     def collided(self) -> bool:
         return bool(self.collision_intervals)
 
-    @property
-    def min_center_distance_12(self) -> float:
-        return float(np.nanmin(self.center_distance_12))
-
     def as_dict(self) -> Dict[str, Any]:
         rep = self.report
         return {
@@ -102,129 +103,279 @@ class BagAnalysis:
             "collision_intervals": [list(i) for i in self.collision_intervals],
             "broken_intervals": [list(i) for i in self.broken_intervals],
             "min_obstacle_distance": self.min_obstacle_distance,
-            "final_errors": [float(e) for e in self.errors[-1]],
-            "epsilon": self.epsilon, "samples": int(len(self.times)),
-            "start": float(self.times[0]), "end": float(self.times[-1]),
-            "window": list(self.window),
+            "final_errors": [float(e) for e in self.final_errors],
+            "epsilon": self.epsilon, "samples": self.samples, "start": self.start,
+            "end": self.end, "window": list(self.window),
             "recovered": {"messages": rep.messages, "chunks": rep.chunks,
                           "truncated": rep.truncated, "unreadable_chunks": rep.unreadable_chunks,
                           "problems": list(rep.problems)},
         }
 
-    def write_csv(self, path: str) -> None:
-        with open(path, "w", newline="", encoding="utf-8") as handle:
-            writer = csv.writer(handle)
-            writer.writerow(("t",) + ERROR_NAMES + ("center_distance_12",))
-            for t, e, d in zip(self.times, self.errors, self.center_distance_12):
-                writer.writerow(["{:.6f}".format(t)] + ["{:.6g}".format(x) for x in e]
-                                + ["{:.6g}".format(d)])
+
+#: The figure keeps at most this many samples of each trajectory (every k-th sample).
+MAX_PLOT_POINTS = 5000
 
 
-def _read(path: str, topics: Mapping[str, str]):
-    blocks = {}  # type: Dict[str, List[np.ndarray]]
-    streams = PoseStreams(path, topics.values(), lambda t, rows: blocks.setdefault(t, []).append(rows))
-    try:
-        report = streams.read()
-    except BagFormatError as exc:
-        raise BagError(str(exc)) from None
-    except OSError as exc:
-        raise BagError("{}: {}".format(path, exc)) from None
-    present = sorted({c.topic for c in streams.connections.values()})
-    missing = [topics[b] for b in REQUIRED_BODIES if topics[b] not in blocks]
-    if missing:
-        raise BagError("{}: missing pose topics {}; topics present: {}{}".format(
-            path, ", ".join(missing), ", ".join(present) or "none",
-            "" if not report.damaged else " (damaged bag: {} messages recovered)".format(
-                report.messages)))
-    arrays = {b: np.vstack(blocks[t]) for b, t in topics.items() if t in blocks}
-    return arrays, report
+class StreamIntervals:
+    """Intervals [start, end) where a condition holds, from consecutive (times, mask) batches."""
+
+    def __init__(self) -> None:
+        self.closed = []  # type: List[Tuple[float, Optional[float]]]
+        self.open = None  # type: Optional[float]
+
+    def add(self, t: np.ndarray, mask: np.ndarray) -> None:
+        if not len(t):
+            return
+        if self.open is not None and not mask[0]:
+            self.closed.append((self.open, float(t[0])))
+            self.open = None
+        for a, b in intervals(t, mask):
+            if self.open is not None:   # the open interval continues at t[0]
+                a, self.open = self.open, None
+            if b is None:
+                self.open = a
+            else:
+                self.closed.append((a, b))
+
+    def finish(self) -> List[Tuple[float, Optional[float]]]:
+        return self.closed + ([(self.open, None)] if self.open is not None else [])
+
+
+class StreamSettling:
+    """t-bar of (33) over consecutive batches of errors, with :func:`settling_index` on
+    each batch: the first sample after the last unsettled one, None while the newest
+    sample is unsettled."""
+
+    def __init__(self, eps: float) -> None:
+        self.eps = eps
+        self.since = None  # type: Optional[float]
+        self._waiting = True  # the next settled sample starts a settled stretch
+
+    def add(self, t: np.ndarray, errors: np.ndarray) -> None:
+        if not len(t):
+            return
+        k = int(settling_index(errors, self.eps))
+        if k < 0:                      # the batch ends unsettled
+            self.since, self._waiting = None, True
+        elif k > 0 or self._waiting:   # a stretch starts inside the batch (or at its start)
+            self.since, self._waiting = float(t[k]), False
+
+
+class Decimator:
+    """Keeps every k-th row of a stream, doubling k whenever more than ``limit`` are kept."""
+
+    def __init__(self, limit: int, width: int) -> None:
+        self.limit, self.width = limit, width
+        self.stride = 1
+        self.count = 0
+        self.parts = []  # type: List[np.ndarray]
+        self.kept = 0
+
+    def add(self, rows: np.ndarray) -> None:
+        picked = rows[(self.count + np.arange(len(rows))) % self.stride == 0]
+        self.count += len(rows)
+        self.parts.append(picked)
+        self.kept += len(picked)
+        if self.kept > self.limit:
+            merged = np.vstack(self.parts)[::2]
+            self.parts, self.kept, self.stride = [merged], len(merged), 2 * self.stride
+
+    def result(self) -> np.ndarray:
+        return np.vstack(self.parts) if self.parts else np.zeros((0, self.width))
+
+
+class NewestPose:
+    """The newest pose of one body at given (increasing) times, from rows fed in about
+    time order; keeps only the rows a later time may still need."""
+
+    def __init__(self) -> None:
+        self.carry = None  # type: Optional[np.ndarray]
+        self.pending = np.zeros((0, 4))  # time, x, y, yaw
+        self.latest = -math.inf
+
+    def add(self, rows: np.ndarray) -> None:
+        if len(rows):
+            merged = np.vstack([self.pending, rows])
+            self.pending = merged[np.argsort(merged[:, 0], kind="stable")]
+            self.latest = max(self.latest, float(self.pending[-1, 0]))
+
+    def at(self, times: np.ndarray) -> np.ndarray:
+        """[n, 3] (x, y, yaw); NaN where no pose is at most MAX_POSE_AGE old."""
+        rows = self.pending if self.carry is None else np.vstack([self.carry[None, :],
+                                                                  self.pending])
+        out = np.full((len(times), 3), np.nan)
+        if len(rows) and len(times):
+            idx = np.searchsorted(rows[:, 0], times, side="right") - 1
+            picked = rows[np.clip(idx, 0, len(rows) - 1)]
+            ok = (idx >= 0) & ((times - picked[:, 0]) <= MAX_POSE_AGE)
+            out[ok] = picked[ok, 1:4]
+            used = int(np.searchsorted(rows[:, 0], times[-1], side="right"))
+            if used > 0:
+                self.carry, self.pending = rows[used - 1], rows[used:]
+        return out
+
+
+def _yaw(rows: np.ndarray) -> np.ndarray:
+    qx, qy, qz, qw = rows[:, 5], rows[:, 6], rows[:, 7], rows[:, 8]
+    return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+
+
+def _update_min(table: Dict[str, float], key: str, values: np.ndarray) -> None:
+    if np.any(np.isfinite(values)):
+        table[key] = min(table.get(key, math.inf), float(np.nanmin(values)))
+
+
+class _Analysis:
+    """The accumulators of one bag's analysis."""
+
+    def __init__(self, scenario: Scenario, eps: float, lo: float, hi: float, r: float,
+                 d_safe: float, obstacle_radius: float, writer) -> None:
+        self.scenario, self.eps, self.lo, self.hi, self.r = scenario, eps, lo, hi, r
+        self.collision_distance = 2.0 * d_safe
+        self.obstacle_radius = obstacle_radius
+        self.writer = writer
+        self.joins = {b: NewestPose() for b in ("g1", "g2", "jammer")}
+        self.drone = []  # type: List[np.ndarray]
+        self.samples = 0
+        self.first = self.last = None  # type: Optional[float]
+        self.final = ()  # type: Tuple[float, ...]
+        self.min_d12 = math.inf
+        self.settle = {k: StreamSettling(eps) for k in ("all", "g1", "g2")}
+        self.collisions, self.broken = StreamIntervals(), StreamIntervals()
+        self.reached = False
+        self.obstacles = {"g1": {}, "g2": {}}  # type: Dict[str, Dict[str, float]]
+        self.plot = Decimator(MAX_PLOT_POINTS, 8)
+        self.jammer_plot = Decimator(MAX_PLOT_POINTS, 2)
+
+    def process(self, upto: float) -> None:
+        """Analyse the drone samples up to ``upto``, once both ground robots are known there."""
+        if not self.drone:
+            return
+        rows = np.vstack(self.drone)
+        rows = rows[np.argsort(rows[:, 0], kind="stable")]
+        cut = int(np.searchsorted(rows[:, 0], upto, side="right"))
+        batch = rows[:cut]
+        self.drone = [rows[cut:]]
+        if not len(batch):
+            return
+        t = batch[:, 0]
+        g1, g2, jam = (self.joins[b].at(t) for b in ("g1", "g2", "jammer"))
+        keep = (t >= self.lo) & (t <= self.hi)
+        if not np.any(keep):
+            return
+        t, ax, ay, g1, g2, jam = t[keep], batch[keep, 1], batch[keep, 2], g1[keep], g2[keep], jam[keep]
+        target = self.scenario.target
+        r1x, r1y = models.point_ahead(g1[:, 0], g1[:, 1], g1[:, 2], self.r)
+        r2x, r2y = models.point_ahead(g2[:, 0], g2[:, 1], g2[:, 2], self.r)
+        zero = 0.0 * t
+        e_ax, _, e_ay, _ = control.drone_errors(ax, ay, zero, zero, target)
+        e1 = control.g1_errors(r1x, r1y, ax, ay, target)
+        e2 = control.g2_errors(r2x, r2y, r1x, r1y, target)
+        errors = np.column_stack([e_ax, e_ay, e1[0], e1[1], e2[0], e2[1]])
+        d12 = np.hypot(g2[:, 0] - g1[:, 0], g2[:, 1] - g1[:, 1])
+        settled = np.all(np.abs(errors) < self.eps, axis=1)   # NaN: not settled
+        self.settle["all"].add(t, errors)
+        self.settle["g1"].add(t, errors[:, 2:4])
+        self.settle["g2"].add(t, errors[:, 4:6])
+        self.collisions.add(t, d12 <= self.collision_distance)
+        if not self.reached and np.any(settled):
+            first = int(np.argmax(settled))
+            self.reached = True
+            self.broken.add(t[first:], ~settled[first:])
+        elif self.reached:
+            self.broken.add(t, ~settled)
+        if np.any(np.isfinite(d12)):
+            self.min_d12 = min(self.min_d12, float(np.nanmin(d12)))
+        for name, g in (("g1", g1), ("g2", g2)):
+            for i, (ox, oy) in enumerate(self.scenario.obstacles):
+                _update_min(self.obstacles[name], "obstacle_{}".format(i),
+                            np.hypot(g[:, 0] - ox, g[:, 1] - oy) - self.obstacle_radius)
+            _update_min(self.obstacles[name], "jammer",
+                        np.hypot(g[:, 0] - jam[:, 0], g[:, 1] - jam[:, 1]))
+        self.samples += len(t)
+        self.first = float(t[0]) if self.first is None else self.first
+        self.last = float(t[-1])
+        self.final = tuple(float(e) for e in errors[-1])
+        self.plot.add(np.column_stack([ax, ay, g1, g2]))
+        seen = np.isfinite(jam[:, 0])
+        if np.any(seen):
+            self.jammer_plot.add(jam[seen, :2])
+        if self.writer is not None:
+            for k in range(len(t)):
+                self.writer.writerow(["{:.6f}".format(t[k])]
+                                     + ["{:.6g}".format(x) for x in errors[k]]
+                                     + ["{:.6g}".format(d12[k])])
 
 
 def analyze_bag(path: str, scenario: Scenario, topics: Optional[Mapping[str, str]] = None,
                 epsilon: Optional[float] = None, start: Optional[float] = None,
                 end: Optional[float] = None, time_source: str = "header", r: float = 0.18,
-                d_safe: float = 0.13, obstacle_radius: float = 0.0) -> BagAnalysis:
-    """Analyse the run in ``path`` against ``scenario``; ``start``/``end`` (s from the first
-    message) select a window; ``time_source`` is ``header`` (stamps) or ``bag`` (record time)."""
+                d_safe: float = 0.13, obstacle_radius: float = 0.0,
+                csv_path: Optional[str] = None) -> BagAnalysis:
+    """Analyse the run in ``path`` against ``scenario``.
+
+    ``start``/``end`` (s from the bag's first message) select a window; ``time_source``
+    is ``header`` (stamps) or ``bag`` (record time); ``csv_path`` receives the error
+    series as it is computed.
+    """
     if time_source not in ("header", "bag"):
         raise ConfigError("time", "must be header or bag, got {!r}".format(time_source))
     topics = dict(DEFAULT_TOPICS if topics is None else topics)
     eps = scenario.epsilon if epsilon is None else epsilon
-    arrays, report = _read(path, topics)
     col = 1 if time_source == "header" else 0
-    for body, rows in arrays.items():
-        keep = np.all(np.isfinite(rows[:, 1:]), axis=1) & np.isfinite(rows[:, col])
-        rows = rows[keep]
-        arrays[body] = rows[np.argsort(rows[:, col], kind="stable")]
-    t0 = min(float(a[0, col]) for a in arrays.values() if len(a))
-    drone = arrays["drone"]
-    t = drone[:, col] - t0
-    lo = -math.inf if start is None else start
-    hi = math.inf if end is None else end
-    sel = (t >= lo) & (t <= hi)
-    if not np.any(sel):
-        raise BagError("{}: no drone pose between {} and {} s (the bag spans 0 to {:.2f} s)".format(
-            path, start, end, float(t[-1]) if len(t) else 0.0))
-    drone, t = drone[sel], t[sel]
+    body_of = {t: b for b, t in topics.items()}
+    handle = open(csv_path, "w", newline="", encoding="utf-8") if csv_path else None
+    writer = csv.writer(handle) if handle is not None else None
+    if writer is not None:
+        writer.writerow(("t",) + ERROR_NAMES + ("center_distance_12",))
+    job = _Analysis(scenario, eps, -math.inf if start is None else start,
+                    math.inf if end is None else end, r, d_safe, obstacle_radius, writer)
+    seen = set()
+    origin = []  # type: List[float]
 
-    def newest(body):
-        rows = arrays[body]
-        bt = rows[:, col] - t0
-        idx = np.searchsorted(bt, t, side="right") - 1
-        ok = idx >= 0
-        idx = np.clip(idx, 0, len(rows) - 1)
-        age = t - bt[idx]
-        picked = rows[idx]
-        x, y = picked[:, 2].copy(), picked[:, 3].copy()
-        yaw = np.arctan2(2.0 * (picked[:, 8] * picked[:, 7] + picked[:, 5] * picked[:, 6]),
-                         1.0 - 2.0 * (picked[:, 6] ** 2 + picked[:, 7] ** 2))
-        bad = ~ok | (age > MAX_POSE_AGE)
-        x[bad] = y[bad] = yaw[bad] = np.nan
-        return x, y, yaw
+    def on_block(topic: str, rows: np.ndarray) -> None:
+        body = body_of.get(topic)
+        rows = rows[np.all(np.isfinite(rows[:, 1:]), axis=1) & np.isfinite(rows[:, col])]
+        if body is None or not len(rows):
+            return
+        seen.add(body)
+        if not origin:
+            origin.append(float(rows[:, col].min()))
+        rel = rows[:, col] - origin[0]
+        if body == "drone":
+            job.drone.append(np.column_stack([rel, rows[:, 2], rows[:, 3]]))
+        else:
+            job.joins[body].add(np.column_stack([rel, rows[:, 2], rows[:, 3], _yaw(rows)]))
+        upto = min(job.joins["g1"].latest, job.joins["g2"].latest)
+        if math.isfinite(upto):
+            job.process(upto)
 
-    ax, ay = drone[:, 2], drone[:, 3]
-    g1x, g1y, g1h = newest("g1")
-    g2x, g2y, g2h = newest("g2")
-    r1x, r1y = models.point_ahead(g1x, g1y, g1h, r)
-    r2x, r2y = models.point_ahead(g2x, g2y, g2h, r)
-    zero = 0.0 * t
-    e_ax, _, e_ay, _ = control.drone_errors(ax, ay, zero, zero, scenario.target)
-    e1 = control.g1_errors(r1x, r1y, ax, ay, scenario.target)
-    e2 = control.g2_errors(r2x, r2y, r1x, r1y, scenario.target)
-    errors = np.column_stack([e_ax, e_ay, e1[0], e1[1], e2[0], e2[1]])
-    d12 = np.hypot(g2x - g1x, g2y - g1y)
-    settled = np.all(np.abs(errors) < eps, axis=1)
-    first_ok = int(np.argmax(settled)) if np.any(settled) else len(t)
-    broken = np.zeros_like(settled)
-    broken[first_ok:] = ~settled[first_ok:]
-    obstacles = {}  # type: Dict[str, Dict[str, float]]
-    jammer_xy = np.zeros((0, 2))
-    if "jammer" in arrays:
-        jx, jy, _ = newest("jammer")
-        jammer_xy = np.column_stack([jx, jy])[np.isfinite(jx)]
-    for name, (gx, gy) in (("g1", (g1x, g1y)), ("g2", (g2x, g2y))):
-        dists = {}
-        for i, (ox, oy) in enumerate(scenario.obstacles):
-            dists["obstacle_{}".format(i)] = float(np.nanmin(np.hypot(gx - ox, gy - oy))) \
-                - obstacle_radius
-        if "jammer" in arrays:
-            jx, jy, _ = newest("jammer")
-            d = np.hypot(gx - jx, gy - jy)
-            if np.any(np.isfinite(d)):
-                dists["jammer"] = float(np.nanmin(d))
-        obstacles[name] = dists
+    streams = PoseStreams(path, topics.values(), on_block)
+    try:
+        report = streams.read()
+        job.process(math.inf)
+    except BagFormatError as exc:
+        raise BagError(str(exc)) from None
+    except OSError as exc:
+        raise BagError("{}: {}".format(path, exc)) from None
+    finally:
+        if handle is not None:
+            handle.close()
+    missing = [topics[b] for b in REQUIRED_BODIES if b not in seen]
+    if missing:
+        present = sorted({c.topic for c in streams.connections.values()})
+        raise BagError("{}: missing pose topics {}; topics present: {}{}".format(
+            path, ", ".join(missing), ", ".join(present) or "none",
+            "" if not report.damaged else " (damaged bag: {} messages recovered)".format(
+                report.messages)))
+    if not job.samples:
+        raise BagError("{}: no drone pose in the window {} to {} s".format(path, start, end))
+    traj = job.plot.result()
     return BagAnalysis(
-        path=os.path.basename(path), times=t, errors=errors, center_distance_12=d12,
-        drone_xy=np.column_stack([ax, ay]), g1_pose=np.column_stack([g1x, g1y, g1h]),
-        g2_pose=np.column_stack([g2x, g2y, g2h]), jammer_xy=jammer_xy, epsilon=eps,
-        t_bar=_time(t, settling_index(errors, eps)),
-        t_bar_1=_time(t, settling_index(errors[:, 2:4], eps)),
-        t_bar_2=_time(t, settling_index(errors[:, 4:6], eps)),
-        collision_intervals=intervals(t, d12 <= 2.0 * d_safe),
-        broken_intervals=intervals(t, broken),
-        min_obstacle_distance=obstacles, report=report, window=(start, end))
-
-
-def _time(t: np.ndarray, idx) -> Optional[float]:
-    idx = int(idx)
-    return None if idx < 0 else float(t[idx])
+        path=os.path.basename(path), epsilon=eps, samples=job.samples, start=job.first,
+        end=job.last, final_errors=job.final, t_bar=job.settle["all"].since,
+        t_bar_1=job.settle["g1"].since, t_bar_2=job.settle["g2"].since,
+        min_center_distance_12=job.min_d12, collision_intervals=job.collisions.finish(),
+        broken_intervals=job.broken.finish(), min_obstacle_distance=job.obstacles,
+        plot_drone_xy=traj[:, 0:2], plot_g1_pose=traj[:, 2:5], plot_g2_pose=traj[:, 5:8],
+        plot_jammer_xy=job.jammer_plot.result(), report=report, window=(start, end))

@@ -280,8 +280,8 @@ def cmd_stub(args: argparse.Namespace) -> int:
 
 def _analysis_text(r) -> str:
     rep = r.report
-    lines = ["bag {}: {} drone samples, {:.2f} to {:.2f} s".format(r.path, len(r.times),
-                                                                r.times[0], r.times[-1])]
+    lines = ["bag {}: {} drone samples, {:.2f} to {:.2f} s".format(r.path, r.samples,
+                                                                r.start, r.end)]
     if rep.damaged:
         lines.append("  damaged bag: {} whole messages recovered from {} chunks ({})".format(
             rep.messages, rep.chunks, "; ".join(rep.problems) or "truncated"))
@@ -296,7 +296,7 @@ def _analysis_text(r) -> str:
         if dists:
             lines.append("  {} closest to: {}".format(robot, ", ".join(
                 "{} {:.3f} m".format(k, v) for k, v in sorted(dists.items()))))
-    lines.append("  final errors (m): " + ", ".join("{:+.4f}".format(e) for e in r.errors[-1]))
+    lines.append("  final errors (m): " + ", ".join("{:+.4f}".format(e) for e in r.final_errors))
     return "\n".join(lines)
 
 
@@ -327,18 +327,17 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         if not os.path.isfile(path):
             raise AirGroundError("{}: no such bag".format(path))
         res = analyze_bag(path, scenario, topics=topics, epsilon=args.eps, start=args.start,
-                          end=args.end, time_source=args.time, r=r_ahead)
+                          end=args.end, time_source=args.time, r=r_ahead,
+                          csv_path=_numbered(args.csv, n, len(args.bags)) if args.csv else None)
         results.append(res)
-        if args.csv:
-            res.write_csv(_numbered(args.csv, n, len(args.bags)))
         if args.plot:
             from airground_formation.plotting import plot_formation
             window = "" if args.start is None and args.end is None else ", {}-{} s".format(
                 args.start if args.start is not None else 0,
                 args.end if args.end is not None else "end")
             plot_formation(_numbered(args.plot, n, len(args.bags)), scenario.target, r_ahead,
-                           res.drone_xy, res.g1_pose, res.g2_pose, obstacles=scenario.obstacles,
-                           jammer_xy=res.jammer_xy,
+                           res.plot_drone_xy, res.plot_g1_pose, res.plot_g2_pose,
+                           obstacles=scenario.obstacles, jammer_xy=res.plot_jammer_xy,
                            title="{} ({}{})".format(scenario.name, res.path, window))
     if args.json:
         data = [r.as_dict() for r in results]

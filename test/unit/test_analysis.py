@@ -90,7 +90,7 @@ def test_settles_then_breaks_then_reforms(tmp_path):
     assert res.t_bar == pytest.approx(t[120])
     assert res.broken_intervals == [(pytest.approx(t[100]), pytest.approx(t[120]))]
     win = analyze_bag(path, SC, start=0.5, end=1.9)
-    assert win.t_bar == pytest.approx(t[50]) and win.times[0] == pytest.approx(0.5)
+    assert win.t_bar == pytest.approx(t[50]) and win.start == pytest.approx(0.5)
 
 
 def test_collision_interval(tmp_path):
@@ -156,7 +156,7 @@ def test_truncated_bag_is_recovered(sim_bag, tmp_path):
             list(reader.messages())
     res = analyze_bag(cut, SC)
     assert res.report.truncated and res.report.messages > 1000
-    assert 0.4 * 70 < res.times[-1] < 0.7 * 70
+    assert 0.4 * 70 < res.end < 0.7 * 70
     assert res.t_bar_1 == pytest.approx(sim.t_bar_1, abs=0.02)
 
 
@@ -167,7 +167,7 @@ def test_unindexed_bag_is_recovered(sim_bag, tmp_path):
     res = analyze_bag(active, SC)
     assert any("no index" in p for p in res.report.problems)
     assert res.t_bar == pytest.approx(sim.t_bar, abs=0.02)
-    assert res.times[-1] == pytest.approx(70.0, abs=0.01)
+    assert res.end == pytest.approx(70.0, abs=0.01)
 
 
 def test_damaged_index_is_recovered(sim_bag, tmp_path):
@@ -245,3 +245,22 @@ def test_cli_json_csv_and_several_bags(sim_bag, root, tmp_path):
     assert "t_bar_1" in text.stdout.splitlines()[-3]  # the comparison table's header
     bad = run(root, "analyze", str(tmp_path / "nope.bag"), "--scenario", "triangle_top")
     assert bad.returncode == 2 and "no such bag" in bad.stderr
+
+
+def test_streaming_accumulators_equal_the_whole_series():
+    from airground_formation.analysis import StreamIntervals, StreamSettling, intervals
+    from airground_formation.settling import settling_time
+    rng = np.random.default_rng(11)
+    for trial in range(300):
+        n = int(rng.integers(1, 60))
+        t = np.arange(n) * 0.02
+        errors = rng.choice([0.0, 0.05, 0.2], size=(n, 2), p=[0.6, 0.2, 0.2])
+        cuts = np.sort(rng.choice(np.arange(1, n), size=min(n - 1, int(rng.integers(0, 5))),
+                                  replace=False)) if n > 1 else []
+        settle, spans = StreamSettling(0.1), StreamIntervals()
+        mask = np.any(np.abs(errors) >= 0.1, axis=1)
+        for part in np.split(np.arange(n), cuts):
+            settle.add(t[part], errors[part])
+            spans.add(t[part], mask[part])
+        assert settle.since == settling_time(t, errors, 0.1), trial
+        assert spans.finish() == intervals(t, mask), trial
