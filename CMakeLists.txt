@@ -41,6 +41,8 @@ catkin_install_python(PROGRAMS
   nodes/obstacles
   nodes/stub
   nodes/tcp_bridge
+  nodes/teleop_joy
+  nodes/teleop_keyboard
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
@@ -57,4 +59,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/faster_than_real_time.test)
   add_rostest(test/rostest/stale_mocap.test)
   add_rostest(test/rostest/no_apf_halt.test)
+  add_rostest(test/rostest/teleop.test)
 endif()

@@ -462,3 +462,89 @@ def run_formation_monitor() -> None:
 
     rospy.Timer(rospy.Duration(gains.model.dt), tick)
     rospy.spin()
+
+
+# --- teleop ----------------------------------------------------------------------------
+
+def run_teleop_keyboard() -> None:
+    """The jammer from a keyboard (teleop_twist_keyboard's layout) on /jammer/cmd_vel,
+    repeated at ~repeat_rate; a released key stops it after ~key_timeout."""
+    import os
+    import select
+    import sys
+    import termios
+    import tty
+    from airground_formation.teleop import HELP, KeyboardTeleop
+    rospy.init_node("teleop_keyboard")
+    try:
+        core = KeyboardTeleop(speed=float(_param("speed", 0.3)), turn=float(_param("turn", 0.5)),
+                              max_speed=float(_param("max_speed", 0.5)),
+                              max_turn=float(_param("max_turn", 0.5)),
+                              key_timeout=float(_param("key_timeout", 0.5)))
+        rate = float(_param("repeat_rate", 10.0))
+        if not rate > 0:
+            raise ValueError("~repeat_rate must be positive")
+    except ValueError as exc:
+        _fatal("teleop_keyboard", exc)
+    topic = _param("topic", "/jammer/cmd_vel")
+    pub = rospy.Publisher(topic, Twist, queue_size=1)
+    stdin = sys.stdin
+    if not stdin.isatty():
+        _fatal("teleop_keyboard", RuntimeError("stdin is not a terminal (run it in a terminal, "
+                                               "e.g. rosrun, or launch-prefix=\"xterm -e\")"))
+    saved = termios.tcgetattr(stdin)
+    print(HELP, flush=True)
+    period = 1.0 / rate
+    try:
+        tty.setraw(stdin.fileno())
+        next_pub = 0.0
+        while not rospy.is_shutdown():
+            ready, _, _ = select.select([stdin], [], [], period / 2)
+            now = rospy.get_time()
+            if ready:
+                # read the descriptor itself: a buffered read(1) would keep the keys that
+                # arrived together in Python's buffer, where select() cannot see them
+                keys = os.read(stdin.fileno(), 64).decode("latin-1")
+                if "\x03" in keys:  # CTRL-C
+                    break
+                for key in keys:
+                    status = core.key(key, now)
+                    if status:
+                        sys.stdout.write(status + "\r\n")
+                        sys.stdout.flush()
+            if now >= next_pub or ready:
+                v, w = core.command(now)
+                msg = Twist()
+                msg.linear.x, msg.angular.z = v, w
+                pub.publish(msg)
+                next_pub = now + period
+    finally:
+        pub.publish(Twist())
+        termios.tcsetattr(stdin, termios.TCSADRAIN, saved)
+
+
+def run_teleop_joy() -> None:
+    """The jammer from a joystick: sensor_msgs/Joy in (the joy driver), Twist out while the
+    enable (dead-man) button is held, one zero Twist when it is released."""
+    from sensor_msgs.msg import Joy
+    from airground_formation.teleop import JoyTeleop
+    rospy.init_node("teleop_joy")
+    try:
+        core = JoyTeleop(enable_button=int(_param("enable_button", 0)),
+                         axis_linear=int(_param("axis_linear", 1)),
+                         axis_angular=int(_param("axis_angular", 0)),
+                         scale_linear=float(_param("scale_linear", 0.5)),
+                         scale_angular=float(_param("scale_angular", 0.5)))
+    except ValueError as exc:
+        _fatal("teleop_joy", exc)
+    pub = rospy.Publisher(_param("topic", "/jammer/cmd_vel"), Twist, queue_size=1)
+
+    def on_joy(msg):
+        cmd = core.joy(msg.axes, msg.buttons)
+        if cmd is not None:
+            out = Twist()
+            out.linear.x, out.angular.z = cmd
+            pub.publish(out)
+
+    rospy.Subscriber("/joy", Joy, on_joy, queue_size=1)
+    rospy.spin()

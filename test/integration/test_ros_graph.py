@@ -16,7 +16,7 @@ from airground_formation.simulation import make_setup, simulate
 
 ROSTESTS = ("formation_triangle_top.test", "formation_line_segment.test",
             "formation_triangle_right.test", "faster_than_real_time.test", "stale_mocap.test",
-            "no_apf_halt.test")
+            "no_apf_halt.test", "teleop.test")
 
 
 @pytest.mark.parametrize("name", ROSTESTS)
