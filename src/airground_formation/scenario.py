@@ -13,6 +13,7 @@ Schema (README, "Scenario files")::
     obstacles: []            # static obstacles, [[x, y], ...]
     gains: gains_simulation.yaml   # optional, relative to config/ (or absolute)
     jammer: {start: [x, y, theta]} # optional: a fourth robot, an obstacle driven by a person
+    obstacle_radius: 0.1           # optional: physical radius of the static obstacles (m)
 
 Unknown keys, missing keys, wrong lengths and non-finite numbers are
 :class:`~airground_formation.errors.ConfigError` naming the key.
@@ -36,7 +37,7 @@ DEFAULT_GAINS = "gains_simulation.yaml"
 
 _REQUIRED = ("name", "duration", "epsilon", "drone", "g1", "g2", "delta_a1", "delta_12",
              "obstacles")
-_OPTIONAL = ("gains", "description", "jammer")
+_OPTIONAL = ("gains", "description", "jammer", "obstacle_radius")
 
 
 @dataclass(frozen=True)
@@ -55,6 +56,7 @@ class Scenario:
     description: str = ""
     source: Optional[str] = None
     jammer_start: Optional[Tuple[float, float, float]] = None
+    obstacle_radius: float = 0.0
 
 
 def _tuple(vec: np.ndarray) -> tuple:
@@ -99,6 +101,8 @@ def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Sce
     if data.get("jammer") is not None:
         check_keys(data["jammer"], ("start",), prefix="jammer.", source=source)
         jammer_start = _tuple(finite_vector(data["jammer"]["start"], 3, "jammer.start", source))
+    obstacle_radius = finite_float(data.get("obstacle_radius", 0.0), "obstacle_radius", source,
+                                   nonnegative=True)
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ConfigError("description", "must be a string", source)
@@ -107,7 +111,8 @@ def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Sce
                     g2_start=_tuple(starts[1]),
                     target=FormationTarget(*(_tuple(desired) + _tuple(delta_a1) + _tuple(delta_12))),
                     obstacles=obstacles, gains_path=os.path.normpath(gains_path),
-                    description=description, source=source, jammer_start=jammer_start)
+                    description=description, source=source, jammer_start=jammer_start,
+                    obstacle_radius=obstacle_radius)
 
 
 def resolve_scenario_path(name_or_file: str) -> str:

@@ -167,6 +167,62 @@ noise blocks and sample times its Simulink model used. The variance is a paramet
 """
 
 
+#: Section 5's t-bar (t-bar_1, t-bar_2) from the testbed, eps = 0.20 m.
+PAPER_EXPERIMENTS = (
+    ("exp_triangle_top", 8.92, 6.60, 8.92), ("exp_line_segment", 10.04, None, None),
+    ("exp_triangle_right", 10.34, None, None), ("cones", 15.94, 9.80, 15.94),
+    ("cones_swapped", 9.66, 8.20, 9.66),
+)
+
+DOC_EXPERIMENTS = """
+## Section 5 (experiments), in the offline study
+
+The paper's numbers come from the real testbed (Optitrack, AR.Drone 2.0, JetBots); ours from
+the offline study with the experimental gains (38)-(40) (`config/gains_experiment.yaml`, the
+corrected z'_A) and eps = 0.20 m, on scenario files whose start positions follow the text
+(ground robots starting on the sides opposite to their goals; for the cones, y_A^d raised by
+0.5 m and three cones of radius 0.1 m in front of the robots), chosen once and not tuned to the
+numbers. The live graph runs the same files (`roslaunch airground_formation sim.launch
+scenario:=cones`). A cone is hit when a centre comes within d_Safe + its radius = 0.23 m.
+
+| scenario | paper t̄ (t̄₁, t̄₂) (s) | our t̄ (t̄₁, t̄₂) (s) | closest centre to a cone (m) | G1-G2 collision | figure |
+|---|---|---|---|---|---|
+{rows}
+"""
+
+
+def _triple(a, b, c) -> str:
+    if a is None:
+        return "not reached"
+    inner = ", ".join(_fmt(x) for x in (b, c)) if b is not None or c is not None else ""
+    return "{}{}".format(_fmt(a), " ({})".format(inner) if inner else "")
+
+
+def experiment_rows(figures_dir: Optional[str], doc_dir: str) -> str:
+    """Rows of the Section 5 table: each experiment scenario in the offline study."""
+    rows = []
+    for name, paper, paper_1, paper_2 in PAPER_EXPERIMENTS:
+        sc = load_scenario(name)
+        setup = make_setup(sc, "ideal")
+        res = simulate(setup, keep_series=True)[0]
+        traj = res.trajectory
+        if sc.obstacles:
+            closest = min(float(np.hypot(traj[:, c] - ox, traj[:, c + 1] - oy).min())
+                          for c in (4, 7) for ox, oy in sc.obstacles)
+            cone = "{:.3f} (limit {:.2f})".format(closest, setup.params.d_safe + sc.obstacle_radius)
+        else:
+            cone = "-"
+        fig = ""
+        if figures_dir:
+            fig_path = os.path.join(figures_dir, "{}.png".format(name))
+            plot_run(fig_path, setup, res)
+            fig = "[figure]({})".format(os.path.relpath(fig_path, doc_dir))
+        rows.append("| {} | {} | {} | {} | {} | {} |".format(
+            name, _triple(paper, paper_1, paper_2), _triple(res.t_bar, res.t_bar_1, res.t_bar_2),
+            cone, "yes" if res.collided else "no", fig))
+    return "\n".join(rows)
+
+
 def write_reproduction(path: str, figures_dir: Optional[str], runs: int = 200, seed: int = 0,
                        progress: bool = True) -> str:
     """Regenerate docs/reproduction.md (and its figures); returns the text."""
@@ -179,7 +235,8 @@ def write_reproduction(path: str, figures_dir: Optional[str], runs: int = 200, s
     from airground_formation.error_system import STATE_NAMES
     std_table = "| " + " | ".join(STATE_NAMES) + " |\n|" + "---|" * len(STATE_NAMES) + "\n| " + \
         " | ".join("{:.4f}".format(x) for x in std) + " |"
-    text = DOC_INTRO + table + DOC_DISTURBED.format(std_table=std_table, seed=seed)
+    text = (DOC_INTRO + table + DOC_DISTURBED.format(std_table=std_table, seed=seed)
+            + DOC_EXPERIMENTS.format(rows=experiment_rows(figures_dir, doc_dir)))
     with open(path, "w", encoding="utf-8") as handle:
         handle.write(text)
     return text

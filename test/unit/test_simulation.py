@@ -140,3 +140,26 @@ def test_static_obstacle_pushes_the_robots_away():
                     keep_series=True)[0]
     d_free = np.hypot(free.trajectory[:, 4] + 0.5, free.trajectory[:, 5] + 1.0)
     assert d_obst.min() > d_free.min() + 0.1
+
+
+@pytest.mark.parametrize("name", ["cones", "cones_swapped"])
+def test_cones_are_avoided_from_either_start(name):
+    """Section 5's cones (offline study, experimental gains): no centre within d_Safe + the
+    cone's radius of a cone, no G1-G2 collision, the formation reached."""
+    sc = load_scenario(name)
+    setup = make_setup(sc, "ideal")
+    res = simulate(setup, keep_series=True)[0]
+    traj = res.trajectory
+    limit = setup.params.d_safe + sc.obstacle_radius
+    for col in (4, 7):
+        for ox, oy in sc.obstacles:
+            assert np.hypot(traj[:, col] - ox, traj[:, col + 1] - oy).min() > limit
+    assert not res.collided and res.formation_reached
+
+
+@pytest.mark.parametrize("name", ["exp_triangle_top", "exp_line_segment", "exp_triangle_right"])
+def test_experiment_shapes_reach_formation(name):
+    sc = load_scenario(name)
+    assert sc.epsilon == 0.2 and sc.gains_path.endswith("gains_experiment.yaml")
+    res = simulate(make_setup(sc, "ideal"))[0]
+    assert res.formation_reached and not res.collided
