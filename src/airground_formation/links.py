@@ -91,6 +91,7 @@ class RobotLink:
         self.clock = clock
         self.sock = None  # type: Optional[socket.socket]
         self._pending = None  # type: Optional[socket.socket]
+        self._attempt_started = 0.0
         self.connected_since = None  # type: Optional[float]
         self.next_attempt = 0.0
         self.seq = 0
@@ -130,11 +131,11 @@ class RobotLink:
             if err not in (0, errno.EINPROGRESS, errno.EWOULDBLOCK, errno.EALREADY):
                 self._failed(sock)
                 return False
-            self._pending = sock
+            self._pending, self._attempt_started = sock, now
         sock = self._pending
         _, writable, _ = select.select([], [sock], [], 0.0)
         if not writable:
-            if now - self.next_attempt > 2.0:  # connection attempt timed out
+            if now - self._attempt_started > 2.0:  # connection attempt timed out
                 self._pending = None
                 self._failed(sock)
             return False

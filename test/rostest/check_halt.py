@@ -36,7 +36,10 @@ class HaltTest(unittest.TestCase):
 
         def on_cmd(body):
             def callback(msg):
-                cmds[body].append((rospy.get_time(), msg.linear.x, msg.angular.z))
+                now = rospy.get_time()
+                cmds[body].append((now, msg.linear.x, msg.angular.z))
+                if state.get("moving") is None and (msg.linear.x or msg.angular.z):
+                    state["moving"] = now  # the robots stand still until commanded
             return callback
 
         rospy.Subscriber("/formation/error", FormationError, on_error, queue_size=50)
@@ -50,7 +53,8 @@ class HaltTest(unittest.TestCase):
             time.sleep(0.05)
         hit = state["collision_at"]
         self.assertIsNotNone(hit, "no collision without APF")
-        self.assertLess(abs((hit - state["start"]) - offline.first_collision_time), margin)
+        self.assertIsNotNone(state.get("moving"), "the robots never moved")
+        self.assertLess(abs((hit - state["moving"]) - offline.first_collision_time), margin)
         for body in ("g1", "g2"):
             after = [(v, w) for t, v, w in cmds[body] if t > hit + 0.2]
             self.assertGreater(len(after), 100)

@@ -39,7 +39,9 @@ class StaleTest(unittest.TestCase):
             time.sleep(0.05)
         self.assertGreater(rospy.get_time(), end + 1.0, "the simulation did not get there")
         for body in ("g1", "g2"):
-            during = [(t, v, w) for t, v, w in cmds[body] if start + allowed <= t < end]
+            # commands are stamped on receipt with this node's clock, which may lag the
+            # controllers' by a few tens of ms under load: leave 0.2 s before the poses return
+            during = [(t, v, w) for t, v, w in cmds[body] if start + allowed <= t < end - 0.2]
             before = [(t, v, w) for t, v, w in cmds[body] if start - 1.0 <= t < start]
             after = [(t, v, w) for t, v, w in cmds[body] if end + 0.5 <= t < end + 1.5]
             self.assertTrue(during and before and after, "{}: no commands".format(body))
