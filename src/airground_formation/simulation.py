@@ -23,7 +23,7 @@ import numpy as np
 
 from airground_formation import control, models
 from airground_formation.compiled import elementwise, python_version_of
-from airground_formation.control import FormationTarget, GroundLimits
+from airground_formation.control import GroundLimits
 from airground_formation.errors import ConfigError
 from airground_formation.gains import ControllerGains, load_controller_gains
 from airground_formation.scenario import Scenario

@@ -8,8 +8,8 @@ with plain numbers.
 
 import collections
 import math
-from dataclasses import dataclass, field
-from typing import Deque, Dict, List, NamedTuple, Optional, Sequence, Tuple
+from dataclasses import dataclass
+from typing import Deque, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 

@@ -16,7 +16,7 @@ ROS-free and I/O-free: :mod:`airground_formation.stub` wraps it in sockets.
 
 import collections
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Deque, Dict, List, Optional, Tuple
 
 import numpy as np

@@ -3,11 +3,11 @@ reproduction table of Section 4 (``docs/reproduction.md``)."""
 
 import os
 import sys
-from typing import Dict, List, Optional
+from typing import Optional
 
 import numpy as np
 
-from airground_formation.scenario import Scenario, load_scenario
+from airground_formation.scenario import load_scenario
 from airground_formation.simulation import (MODES, RunResult, SimulationSetup, batch_summary,
                                             make_setup, simulate)
 

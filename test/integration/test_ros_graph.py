@@ -3,9 +3,7 @@ whole suite) and a recorded run read back from its bag."""
 
 import glob
 import os
-import signal
 import subprocess
-import time
 import xml.etree.ElementTree as ET
 
 import pytest

@@ -1,11 +1,9 @@
 """Node logic without ROS: pose filtering, staleness, controllers, monitor; and the stub's
 watchdogs and links over real TCP and UDP sockets on 127.0.0.1."""
 
-import math
 import socket
 import threading
 
-import numpy as np
 import pytest
 
 from airground_formation import protocol as p

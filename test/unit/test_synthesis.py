@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 import yaml
 
-from airground_formation import error_system as es
 from airground_formation.errors import ConfigError, SynthesisError
 from airground_formation.gains import parse_gains_config
 from airground_formation.synthesis import (closed_loop_eigenvalues, cost_matrices,
