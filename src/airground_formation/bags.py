@@ -114,14 +114,21 @@ def running_settling(times: np.ndarray, errors: np.ndarray, eps: float) -> Tuple
     return t_bar, held
 
 
+def pose_stamped(store, stamp: float, seq: int, x: float, y: float, z: float,
+                 q: Tuple[float, float, float, float], frame: str = "world"):
+    """A geometry_msgs/PoseStamped of ``store`` (the vrpn_client_ros pose message)."""
+    types = store.types
+    pose = types["geometry_msgs/msg/Pose"](
+        position=types["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=float(z)),
+        orientation=types["geometry_msgs/msg/Quaternion"](x=q[0], y=q[1], z=q[2], w=q[3]))
+    return types["geometry_msgs/msg/PoseStamped"](header=_header(store, stamp, seq, frame),
+                                                  pose=pose)
+
+
 def simulation_messages(store, times: np.ndarray, traj: np.ndarray, errors: np.ndarray,
                         d12: np.ndarray, collision_distance: float, epsilon: float,
                         mocap_rate: float = 120.0) -> List[Tuple[float, str, str, object]]:
     """All messages of a simulated run as (time, topic, type, message), sorted by time."""
-    pose_cls = store.types["geometry_msgs/msg/PoseStamped"]
-    pose_field = store.types["geometry_msgs/msg/Pose"]
-    point_cls = store.types["geometry_msgs/msg/Point"]
-    quat_cls = store.types["geometry_msgs/msg/Quaternion"]
     twist_cls = store.types["geometry_msgs/msg/Twist"]
     vec_cls = store.types["geometry_msgs/msg/Vector3"]
     att_cls = store.types[PACKAGE + "/msg/AttitudeCommand"]
@@ -134,10 +141,8 @@ def simulation_messages(store, times: np.ndarray, traj: np.ndarray, errors: np.n
                   ("g1", row[4], row[5], 0.0, yaw_quaternion(row[6])),
                   ("g2", row[7], row[8], 0.0, yaw_quaternion(row[9])))
         for body, x, y, z, q in bodies:
-            msg = pose_cls(header=_header(store, stamp, seq),
-                           pose=pose_field(position=point_cls(x=float(x), y=float(y), z=float(z)),
-                                           orientation=quat_cls(x=q[0], y=q[1], z=q[2], w=q[3])))
-            out.append((stamp, POSE_TOPIC.format(body), pose_type, msg))
+            out.append((stamp, POSE_TOPIC.format(body), pose_type,
+                        pose_stamped(store, stamp, seq, x, y, z, q)))
     t_bar, held = running_settling(times, errors, epsilon)
     for k, t in enumerate(times):
         stamp = SIM_EPOCH + float(t)

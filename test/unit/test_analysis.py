@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from airground_formation.analysis import BagError, analyze_bag, load_topic_map
-from airground_formation.bags import typestore, write_messages, write_simulation_bag
+from airground_formation.bags import (pose_stamped, typestore, write_messages,
+                                      write_simulation_bag, yaw_quaternion)
 from airground_formation.scenario import load_scenario
 from airground_formation.simulation import make_setup, simulate
 
@@ -24,22 +25,11 @@ R = 0.18
 
 
 def _pose_msgs(store, topic, times, xs, ys, yaws=None):
-    cls = store.types["geometry_msgs/msg/PoseStamped"]
-    hdr = store.types["std_msgs/msg/Header"]
-    tcls = store.types["builtin_interfaces/msg/Time"]
-    pose = store.types["geometry_msgs/msg/Pose"]
-    pt = store.types["geometry_msgs/msg/Point"]
-    q = store.types["geometry_msgs/msg/Quaternion"]
     out = []
     for k, t in enumerate(times):
-        yaw = 0.0 if yaws is None else yaws[k]
-        sec = int(t)
-        msg = cls(header=hdr(seq=k, stamp=tcls(sec=sec, nanosec=int(round((t - sec) * 1e9))),
-                             frame_id="world"),
-                  pose=pose(position=pt(x=float(xs[k]), y=float(ys[k]), z=0.0),
-                            orientation=q(x=0.0, y=0.0, z=float(np.sin(yaw / 2)),
-                                          w=float(np.cos(yaw / 2)))))
-        out.append((t, topic, "geometry_msgs/msg/PoseStamped", msg))
+        q = yaw_quaternion(0.0 if yaws is None else yaws[k])
+        out.append((t, topic, "geometry_msgs/msg/PoseStamped",
+                    pose_stamped(store, t, k, xs[k], ys[k], 0.0, q)))
     return out
 
 
