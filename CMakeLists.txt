@@ -18,6 +18,7 @@ add_message_files(
   FormationError.msg
   LinkStatus.msg
   ObstacleArray.msg
+  ObstacleDistances.msg
 )
 
 generate_messages(
@@ -37,6 +38,7 @@ catkin_install_python(PROGRAMS
   nodes/drone_controller
   nodes/formation_monitor
   nodes/ground_controller
+  nodes/jammer_script
   nodes/mocap_relay
   nodes/obstacles
   nodes/stub
@@ -60,4 +62,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/stale_mocap.test)
   add_rostest(test/rostest/no_apf_halt.test)
   add_rostest(test/rostest/teleop.test)
+  add_rostest(test/rostest/avoid_cones.test)
+  add_rostest(test/rostest/avoid_cones_swapped.test)
+  add_rostest(test/rostest/jammer_script.test)
 endif()

@@ -19,6 +19,7 @@
   <arg name="mocap_port" default="7411"/>
   <arg name="respawn" default="true" doc="respawn a controller that dies"/>
   <arg name="jammer" default="false" doc="the scenario has a jammer robot: bridge its /jammer/cmd_vel"/>
+  <arg name="jammer_script" default="false" doc="drive the jammer along the scenario's jammer.path (needs jammer:=true)"/>
   <arg name="update_frequency" default="120" doc="relay: publish each body at most this often (Hz of sim time)"/>
 
   <param name="/use_sim_time" value="true"/>
@@ -68,6 +69,10 @@
     </node>
   </group>
 
+  <node if="$(arg jammer_script)" name="jammer_script" pkg="airground_formation" type="jammer_script">
+    <param name="scenario" value="$(arg scenario)"/>
+  </node>
+
   <node name="tcp_bridge" pkg="airground_formation" type="tcp_bridge">
     <param name="host" value="127.0.0.1"/>
     <param name="port" value="$(arg command_port)"/>
@@ -78,7 +83,7 @@
         args="-o $(arg bag_dir)/$(arg scenario) /vrpn_client_node/drone/pose
               /vrpn_client_node/g1/pose /vrpn_client_node/g2/pose /vrpn_client_node/jammer/pose
               /drone/cmd_attitude /g1/cmd_vel /g2/cmd_vel /jammer/cmd_vel /formation/error
-              /obstacles /bridge/drone/status /bridge/g1/status /bridge/g2/status"/>
+              /formation/obstacle_distances /obstacles /bridge/drone/status /bridge/g1/status /bridge/g2/status"/>
 
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz"
         args="-d $(find airground_formation)/config/formation.rviz"/>

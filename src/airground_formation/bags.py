@@ -20,7 +20,8 @@ import numpy as np
 
 MSG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..",
                                         "msg"))
-CUSTOM_TYPES = ("AttitudeCommand", "FormationError")
+CUSTOM_TYPES = ("AttitudeCommand", "FormationError", "LinkStatus", "ObstacleArray",
+                "ObstacleDistances")
 PACKAGE = "airground_formation"
 
 POSE_TOPIC = "/vrpn_client_node/{}/pose"

@@ -96,6 +96,7 @@ class RobotLink:
         self.next_attempt = 0.0
         self.seq = 0
         self.counters = LinkCounters()
+        self.closed = False
 
     @property
     def connected(self) -> bool:
@@ -112,7 +113,9 @@ class RobotLink:
         self.backoff = min(self.max_backoff, 2.0 * self.backoff)
 
     def poll(self) -> bool:
-        """Advance the connection; True when the link is up."""
+        """Advance the connection; True when the link is up. A closed link stays down."""
+        if self.closed:
+            return False
         now = self.clock()
         if self.sock is not None:
             if self.connected_since is not None and now - self.connected_since >= self.stable_after:
@@ -191,6 +194,8 @@ class RobotLink:
         return self.send(proto.encode_drone_mode(self._next_seq(), stamp, mode))
 
     def close(self) -> None:
+        """Close for good: a later poll() does not reconnect (a node shutting down)."""
+        self.closed = True
         for sock in (self.sock, self._pending):
             if sock is not None:
                 sock.close()

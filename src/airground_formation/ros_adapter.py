@@ -17,12 +17,14 @@ from visualization_msgs.msg import Marker, MarkerArray
 from airground_formation import protocol
 from airground_formation.gains import load_controller_gains
 from airground_formation.links import MocapReceiver, RobotLink
-from airground_formation.msg import AttitudeCommand, FormationError, LinkStatus, ObstacleArray
+from airground_formation.jammer import JammerLimits, JammerScript
+from airground_formation.msg import (AttitudeCommand, FormationError, LinkStatus, ObstacleArray,
+                                     ObstacleDistances)
 from airground_formation.plotting import desired_points
 from airground_formation.scenario import load_scenario
 from airground_formation.station import (DroneControllerCore, FormationMonitorCore,
                                          GroundControllerCore, PoseLimits, StampMapper,
-                                         TrackedBody)
+                                         TrackedBody, obstacle_distances)
 from airground_formation.control import GroundLimits
 
 POSE_TOPIC = "/vrpn_client_node/{}/pose"
@@ -56,6 +58,18 @@ def _tracker_callback(track: TrackedBody, lock):
         with lock:
             track.update(*_pose_tuple(msg))
     return callback
+
+
+def _timer(period: float, callback) -> rospy.Timer:
+    """A rospy.Timer whose callback may race the node's shutdown: a publish to a topic that
+    shutdown has closed ends quietly instead of printing a traceback."""
+    def guarded(event):
+        try:
+            callback(event)
+        except rospy.ROSException:
+            if not rospy.is_shutdown():
+                raise
+    return rospy.Timer(rospy.Duration(period), guarded)
 
 
 def _fatal(what: str, exc: Exception) -> None:
@@ -179,7 +193,7 @@ def run_drone_controller() -> None:
         msg.roll, msg.pitch = phi, theta
         pub.publish(msg)
 
-    rospy.Timer(rospy.Duration(gains.model.dt), tick)
+    _timer(gains.model.dt, tick)
     rospy.spin()
 
 
@@ -236,7 +250,7 @@ def run_ground_controller() -> None:
         msg.linear.x, msg.angular.z = v, w
         pub.publish(msg)
 
-    rospy.Timer(rospy.Duration(gains.model.dt), tick)
+    _timer(gains.model.dt, tick)
     rospy.spin()
 
 
@@ -313,8 +327,8 @@ def run_tcp_bridge() -> None:
             msg.backoff = 0.0 if link.connected else link.backoff
             status_pubs[body].publish(msg)
 
-    rospy.Timer(rospy.Duration(0.05), poll)
-    rospy.Timer(rospy.Duration(0.5), status)
+    _timer(0.05, poll)
+    _timer(0.5, status)
     rospy.on_shutdown(lambda: [link.close() for link in links.values()])
     rospy.spin()
 
@@ -328,7 +342,7 @@ def run_obstacles() -> None:
         scenario = load_scenario(_param("scenario", "triangle_top"))
     except Exception as exc:
         _fatal("obstacles", exc)
-    cone_radius = float(_param("cone_radius", 0.0))
+    cone_radius = float(_param("cone_radius", scenario.obstacle_radius))
     jammer_radius = float(_param("jammer_radius", 0.13))
     jammer = TrackedBody(_pose_limits())
     lock = threading.Lock()
@@ -353,7 +367,7 @@ def run_obstacles() -> None:
             msg.dynamic.append(True)
         pub.publish(msg)
 
-    rospy.Timer(rospy.Duration(0.05), tick)
+    _timer(0.05, tick)
     rospy.spin()
 
 
@@ -395,7 +409,8 @@ def _markers(scenario, now):
 
 def run_formation_monitor() -> None:
     """The six errors, distances, collisions and t-bar as it evolves on /formation/error;
-    rviz markers on /formation/markers. With ~hold_time > 0 it ends the launch (when the
+    each ground robot's distance to each obstacle of /obstacles on
+    /formation/obstacle_distances; rviz markers on /formation/markers. With ~hold_time > 0 it ends the launch (when the
     launch marks it required) once the formation has held that long, and with ~duration > 0
     after that many seconds."""
     rospy.init_node("formation_monitor")
@@ -411,6 +426,32 @@ def run_formation_monitor() -> None:
         rospy.Subscriber(POSE_TOPIC.format(body), PoseStamped,
                          _tracker_callback(core.bodies[body], lock), queue_size=1)
     pub = rospy.Publisher("/formation/error", FormationError, queue_size=10)
+    d_safe = float(_param("d_safe", 0.13))
+    obstacles = {"msg": None}
+    distance_pub = rospy.Publisher("/formation/obstacle_distances", ObstacleDistances,
+                                   queue_size=10)
+
+    def on_obstacles(msg):
+        obstacles["msg"] = msg
+
+    rospy.Subscriber("/obstacles", ObstacleArray, on_obstacles, queue_size=1)
+
+    def publish_distances(now, stamp):
+        seen = obstacles["msg"]
+        if seen is None or not seen.positions:
+            return
+        with lock:
+            robots = [(n, core.bodies[n].last.x, core.bodies[n].last.y) for n in ("g1", "g2")]
+        table = obstacle_distances(robots, [(p.x, p.y, r) for p, r in zip(seen.positions,
+                                                                          seen.radii)], d_safe)
+        msg = ObstacleDistances()
+        msg.header.stamp, msg.header.frame_id = stamp, "world"
+        msg.robots = list(table.robots)
+        msg.obstacles, msg.radii = list(seen.positions), list(seen.radii)
+        msg.distances = [d for row in table.distances for d in row]
+        msg.min_clearance = table.min_clearance
+        distance_pub.publish(msg)
+
     halt_pub = rospy.Publisher("/formation/halt", Bool, queue_size=1, latch=True)
     halt_on_collision = _param("mode", "ideal") == "no_apf"
 
@@ -446,6 +487,7 @@ def run_formation_monitor() -> None:
             msg.t_bar = math.nan if sample.t_bar is None else sample.t_bar
             msg.held_for = sample.held_for
             pub.publish(msg)
+            publish_distances(now, msg.header.stamp)
             if sample.collision and halt_on_collision and not state.get("halted"):
                 state["halted"] = True
                 rospy.logwarn("formation_monitor: collision at %.2f s: halting the ground robots "
@@ -460,7 +502,7 @@ def run_formation_monitor() -> None:
         if duration > 0 and state["start"] is not None and now - state["start"] >= duration:
             finish("duration of {:.1f} s reached".format(duration))
 
-    rospy.Timer(rospy.Duration(gains.model.dt), tick)
+    _timer(gains.model.dt, tick)
     rospy.spin()
 
 
@@ -547,4 +589,54 @@ def run_teleop_joy() -> None:
             pub.publish(out)
 
     rospy.Subscriber("/joy", Joy, on_joy, queue_size=1)
+    rospy.spin()
+
+
+def run_jammer_script() -> None:
+    """The scenario's scripted jammer (``jammer.path``, :mod:`jammer`) on /jammer/cmd_vel
+    at ~rate Hz, from the mocap poses; time 0 is the first fresh jammer pose. Zero while
+    the jammer's pose is stale, outside the legs, and once the last goal is reached."""
+    rospy.init_node("jammer_script")
+    try:
+        scenario = load_scenario(_param("scenario", "jammer"))
+        if not scenario.jammer_path:
+            raise ValueError("scenario {!r} has no jammer.path".format(scenario.name))
+        script = JammerScript(scenario.jammer_path, JammerLimits(
+            r=float(_param("r", 0.1)), gain=float(_param("gain", 1.0)),
+            v_max=float(_param("v_max", 0.5)), omega_max=float(_param("omega_max", 0.5))))
+        rate = float(_param("rate", 50.0))
+        if not rate > 0:
+            raise ValueError("~rate must be positive, got {!r}".format(rate))
+    except Exception as exc:
+        _fatal("jammer_script", exc)
+    lock = threading.Lock()
+    tracks = {b: TrackedBody(_pose_limits(), track_velocity=False)
+              for b in ("jammer", "drone", "g1", "g2")}
+    for body, track in tracks.items():
+        rospy.Subscriber(POSE_TOPIC.format(body), PoseStamped, _tracker_callback(track, lock),
+                         queue_size=1)
+    pub = rospy.Publisher(_param("topic", "/jammer/cmd_vel"), Twist, queue_size=1)
+    state = {"t0": None, "leg": None}
+
+    def tick(_event):
+        now = rospy.get_time()
+        with lock:
+            fresh = {b: t.last for b, t in tracks.items() if not t.stale(now)}
+        cmd = Twist()
+        if "jammer" not in fresh:
+            rospy.logwarn_throttle(2.0, "jammer_script: jammer pose stale, standing still")
+        else:
+            if state["t0"] is None:
+                state["t0"] = now
+            t = now - state["t0"]
+            leg = script.leg(t)
+            if leg is not state["leg"]:
+                state["leg"] = leg
+                rospy.loginfo("jammer_script: %.1f s: %s", t, leg)
+            j = fresh.pop("jammer")
+            cmd.linear.x, cmd.angular.z = script.command(
+                t, (j.x, j.y, j.yaw), {b: (s.x, s.y) for b, s in fresh.items()})
+        pub.publish(cmd)
+
+    _timer(1.0 / rate, tick)
     rospy.spin()

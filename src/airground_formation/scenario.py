@@ -13,6 +13,7 @@ Schema (README, "Scenario files")::
     obstacles: []            # static obstacles, [[x, y], ...]
     gains: gains_simulation.yaml   # optional, relative to config/ (or absolute)
     jammer: {start: [x, y, theta]} # optional: a fourth robot, an obstacle driven by a person
+                                   # (and an optional scripted path: see jammer.py)
     obstacle_radius: 0.1           # optional: physical radius of the static obstacles (m)
 
 Unknown keys, missing keys, wrong lengths and non-finite numbers are
@@ -27,6 +28,7 @@ import numpy as np
 
 from airground_formation.control import FormationTarget
 from airground_formation.errors import ConfigError
+from airground_formation.jammer import JammerLeg, parse_path
 from airground_formation.validation import check_keys, finite_float, finite_vector, load_yaml_mapping
 
 #: The package's config/ folder, where scenario names and relative gain paths resolve.
@@ -57,6 +59,7 @@ class Scenario:
     source: Optional[str] = None
     jammer_start: Optional[Tuple[float, float, float]] = None
     obstacle_radius: float = 0.0
+    jammer_path: Tuple[JammerLeg, ...] = ()
 
 
 def _tuple(vec: np.ndarray) -> tuple:
@@ -97,10 +100,11 @@ def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Sce
     gains_path = next((p for p in candidates if os.path.isfile(p)), None)
     if gains_path is None:
         raise ConfigError("gains", "no such file: {}".format(" or ".join(candidates)), source)
-    jammer_start = None
+    jammer_start, jammer_path = None, ()
     if data.get("jammer") is not None:
-        check_keys(data["jammer"], ("start",), prefix="jammer.", source=source)
+        check_keys(data["jammer"], ("start",), ("path",), prefix="jammer.", source=source)
         jammer_start = _tuple(finite_vector(data["jammer"]["start"], 3, "jammer.start", source))
+        jammer_path = parse_path(data["jammer"].get("path"), source)
     obstacle_radius = finite_float(data.get("obstacle_radius", 0.0), "obstacle_radius", source,
                                    nonnegative=True)
     description = data.get("description", "")
@@ -112,7 +116,7 @@ def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Sce
                     target=FormationTarget(*(_tuple(desired) + _tuple(delta_a1) + _tuple(delta_12))),
                     obstacles=obstacles, gains_path=os.path.normpath(gains_path),
                     description=description, source=source, jammer_start=jammer_start,
-                    obstacle_radius=obstacle_radius)
+                    obstacle_radius=obstacle_radius, jammer_path=jammer_path)
 
 
 def resolve_scenario_path(name_or_file: str) -> str:

@@ -320,3 +320,24 @@ class FormationMonitorCore:
             return FormationSample(now, errors, d12, collision, None, 0.0)
         return FormationSample(now, errors, d12, collision, self.settled_since - self.start,
                                now - self.settled_since)
+
+
+class ObstacleDistances(NamedTuple):
+    """Each ground robot's distance to each obstacle, and the smallest clearance."""
+
+    robots: Tuple[str, ...]
+    distances: Tuple[Tuple[float, ...], ...]   # [robot][obstacle], centre to centre (m)
+    min_clearance: float                         # min(distance - radius - d_Safe); inf if none
+
+
+def obstacle_distances(robots: Sequence[Tuple[str, float, float]],
+                       obstacles: Sequence[Tuple[float, float, float]],
+                       d_safe: float) -> ObstacleDistances:
+    """Distances from the centres of rotation ``(name, x, y)`` to the obstacles
+    ``(x, y, radius)``; the clearance of a pair is what is left of the distance once the
+    obstacle's radius and the robot's safety radius d_Safe are taken off (< 0: too close)."""
+    table = tuple(tuple(math.hypot(x - ox, y - oy) for ox, oy, _ in obstacles)
+                  for _, x, y in robots)
+    clearance = min((d - o[2] - d_safe for row in table for d, o in zip(row, obstacles)),
+                    default=math.inf)
+    return ObstacleDistances(tuple(name for name, _, _ in robots), table, clearance)

@@ -14,7 +14,8 @@ from airground_formation.simulation import make_setup, simulate
 
 ROSTESTS = ("formation_triangle_top.test", "formation_line_segment.test",
             "formation_triangle_right.test", "faster_than_real_time.test", "stale_mocap.test",
-            "no_apf_halt.test", "teleop.test")
+            "no_apf_halt.test", "teleop.test", "avoid_cones.test", "avoid_cones_swapped.test",
+            "jammer_script.test")
 
 
 @pytest.mark.parametrize("name", ROSTESTS)

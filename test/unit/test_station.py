@@ -227,6 +227,30 @@ def test_link_reconnects_after_the_peer_restarts():
     assert link.counters.connects == 2 and world2.unicycles["g1"].x > 0.0
 
 
+def test_a_closed_link_never_reconnects():
+    """A node shutting down closes its links while its timers may still poll them: the
+    stub once saw every link reopened at the bridge's shutdown."""
+    listener = socket.socket()
+    listener.bind(("127.0.0.1", 0))
+    listener.listen(16)
+    link = RobotLink("g1", "127.0.0.1", listener.getsockname()[1], min_backoff=0.01)
+    try:
+        while not link.poll():
+            threading.Event().wait(0.005)
+        first, _ = listener.accept()
+        link.close()
+        for _ in range(50):
+            assert not link.poll()
+            threading.Event().wait(0.002)
+        listener.settimeout(0.2)
+        with pytest.raises(socket.timeout):
+            listener.accept()
+        assert link.counters.connects == 1 and not link.connected
+        first.close()
+    finally:
+        listener.close()
+
+
 def test_second_relay_on_the_same_port_fails():
     first = MocapReceiver("127.0.0.1", 0)
     try:

@@ -1,0 +1,91 @@
+#!/usr/bin/env python3
+"""rostest node: with the scenario's cones, no ground robot's centre comes within
+d_Safe + the cone's radius of a cone, G1 and G2 stay more than 2 d_Safe apart, and the
+formation is reached and held ~hold s. Distances are computed here from the mocap
+poses; the monitor's /formation/obstacle_distances must agree with them."""
+
+import math
+import sys
+import threading
+import time
+import unittest
+
+import rospy
+import rostest
+from geometry_msgs.msg import PoseStamped
+
+from airground_formation.msg import FormationError, ObstacleDistances
+from airground_formation.scenario import load_scenario
+from airground_formation.simulation import make_setup, simulate
+
+
+class AvoidanceTest(unittest.TestCase):
+    def test_cones_avoided_and_formation_reached(self):
+        rospy.init_node("check_avoidance")
+        scenario = load_scenario(rospy.get_param("~scenario"))
+        hold = float(rospy.get_param("~hold", 1.0))
+        d_safe = float(rospy.get_param("~d_safe", 0.13))
+        tolerance = float(rospy.get_param("~tolerance", 0.25))
+        radius = scenario.obstacle_radius
+        self.assertTrue(scenario.obstacles, "scenario has no cones")
+        offline = simulate(make_setup(scenario, "ideal"))[0]
+        lock = threading.Lock()
+        pos = {}
+        state = {"clearance": math.inf, "d12": math.inf, "held": 0.0, "t_bar": None,
+                 "monitor": math.inf, "monitor_msgs": 0, "poses": 0}
+
+        def on_pose(body):
+            def callback(msg):
+                p = msg.pose.position
+                with lock:
+                    pos[body] = (p.x, p.y)
+                    state["poses"] += 1
+                    for ox, oy in scenario.obstacles:
+                        state["clearance"] = min(state["clearance"], math.hypot(
+                            p.x - ox, p.y - oy) - radius - d_safe)
+                    if len(pos) == 2:
+                        state["d12"] = min(state["d12"], math.hypot(
+                            pos["g1"][0] - pos["g2"][0], pos["g1"][1] - pos["g2"][1]))
+            return callback
+
+        def on_error(msg):
+            with lock:
+                state["held"] = msg.held_for
+                state["t_bar"] = None if math.isnan(msg.t_bar) else msg.t_bar
+
+        def on_distances(msg):
+            with lock:
+                state["monitor_msgs"] += 1
+                # the monitor's obstacles include the cones' radius from the scenario
+                state["monitor"] = min(state["monitor"], msg.min_clearance)
+
+        for body in ("g1", "g2"):
+            rospy.Subscriber("/vrpn_client_node/{}/pose".format(body), PoseStamped,
+                             on_pose(body), queue_size=100)
+        rospy.Subscriber("/formation/error", FormationError, on_error, queue_size=50)
+        rospy.Subscriber("/formation/obstacle_distances", ObstacleDistances, on_distances,
+                         queue_size=50)
+        deadline = time.monotonic() + float(rospy.get_param("~wall_timeout", 150.0))
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            with lock:
+                if state["held"] >= hold:
+                    break
+            time.sleep(0.05)
+        with lock:
+            s = dict(state)
+        rospy.loginfo("check_avoidance %s: min cone clearance %.3f m (monitor %.3f), min d12 "
+                      "%.3f m, live t_bar %s, offline %s", scenario.name, s["clearance"],
+                      s["monitor"], s["d12"], s["t_bar"], offline.t_bar)
+        self.assertGreater(s["poses"], 100, "no mocap poses")
+        self.assertGreaterEqual(s["held"], hold, "formation not held for {} s".format(hold))
+        self.assertGreater(s["clearance"], 0.0, "a centre came within d_Safe + radius of a cone")
+        self.assertGreater(s["d12"], 2.0 * d_safe, "G1 and G2 came within 2 d_Safe")
+        self.assertGreater(s["monitor_msgs"], 0, "no /formation/obstacle_distances")
+        # the monitor samples at 1/dt, the poses here arrive at the relay's rate
+        self.assertAlmostEqual(s["monitor"], s["clearance"], delta=0.03)
+        self.assertIsNotNone(offline.t_bar)
+        self.assertLessEqual(abs(s["t_bar"] - offline.t_bar), tolerance * offline.t_bar)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("airground_formation", "check_avoidance", AvoidanceTest, sys.argv)
