@@ -17,6 +17,7 @@ add_message_files(
   AttitudeCommand.msg
   FormationError.msg
   LinkStatus.msg
+  MocapStatus.msg
   ObstacleArray.msg
   ObstacleDistances.msg
 )
@@ -59,10 +60,14 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/formation_line_segment.test)
   add_rostest(test/rostest/formation_triangle_right.test)
   add_rostest(test/rostest/faster_than_real_time.test)
-  add_rostest(test/rostest/stale_mocap.test)
   add_rostest(test/rostest/no_apf_halt.test)
   add_rostest(test/rostest/teleop.test)
   add_rostest(test/rostest/avoid_cones.test)
   add_rostest(test/rostest/avoid_cones_swapped.test)
   add_rostest(test/rostest/jammer_script.test)
+  add_rostest(test/rostest/fault_dropout_drone.test)
+  add_rostest(test/rostest/fault_dropout_g1.test)
+  add_rostest(test/rostest/fault_bad_poses.test)
+  add_rostest(test/rostest/fault_link_loss.test)
+  add_rostest(test/rostest/fault_respawn.test)
 endif()

@@ -20,7 +20,7 @@ import numpy as np
 
 MSG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..",
                                         "msg"))
-CUSTOM_TYPES = ("AttitudeCommand", "FormationError", "LinkStatus", "ObstacleArray",
+CUSTOM_TYPES = ("AttitudeCommand", "FormationError", "LinkStatus", "MocapStatus", "ObstacleArray",
                 "ObstacleDistances")
 PACKAGE = "airground_formation"
 

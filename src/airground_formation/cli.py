@@ -230,6 +230,20 @@ def _blackout(text: str):
         raise argparse.ArgumentTypeError("expected BODY:START:END, got {!r}".format(text)) from None
 
 
+def _bad_poses(text: str):
+    from airground_formation.stubworld import BAD_POSE_KINDS
+    try:
+        body, t0, t1, kind = text.split(":")
+        window = body, float(t0), float(t1), kind
+    except ValueError:
+        raise argparse.ArgumentTypeError("expected BODY:START:END:KIND, got {!r}".format(
+            text)) from None
+    if kind not in BAD_POSE_KINDS:
+        raise argparse.ArgumentTypeError("KIND must be one of {}, got {!r}".format(
+            ", ".join(BAD_POSE_KINDS), kind))
+    return window
+
+
 def cmd_stub(args: argparse.Namespace) -> int:
     import logging
     from airground_formation.scenario import load_scenario
@@ -246,12 +260,24 @@ def cmd_stub(args: argparse.Namespace) -> int:
     for flag, value, ok in checks:
         if not (ok and math.isfinite(value)):
             raise AirGroundError("{} out of range: {}".format(flag, value))
-    config = StubConfig(mocap_rate=args.mocap_rate, mocap_noise=args.noise,
-                        mocap_latency=args.latency, mocap_dropout=args.dropout,
-                        blackouts=tuple(args.blackout), watchdog=args.watchdog, seed=args.seed)
     starts = {"drone": scenario.drone_start, "g1": scenario.g1_start, "g2": scenario.g2_start}
     if scenario.jammer_start is not None:
         starts["jammer"] = scenario.jammer_start
+    for flag, windows in (("--blackout", args.blackout), ("--bad-poses", args.bad_poses),
+                          ("--link-outage", args.link_outage)):
+        for window in windows:
+            if window[0] not in starts:
+                raise AirGroundError("{}: no body {!r} in scenario {} (bodies: {})".format(
+                    flag, window[0], scenario.name, ", ".join(sorted(starts))))
+            if not (math.isfinite(window[1]) and math.isfinite(window[2])
+                    and 0 <= window[1] < window[2]):
+                raise AirGroundError("{}: need 0 <= START < END, got {}:{}".format(
+                    flag, window[1], window[2]))
+    config = StubConfig(mocap_rate=args.mocap_rate, mocap_noise=args.noise,
+                        mocap_latency=args.latency, mocap_dropout=args.dropout,
+                        blackouts=tuple(args.blackout), bad_poses=tuple(args.bad_poses),
+                        link_outages=tuple(args.link_outage), watchdog=args.watchdog,
+                        seed=args.seed)
     world = StubWorld(starts, config)
     try:
         server = StubServer(world, host=args.host, command_port=args.command_port,
@@ -267,13 +293,13 @@ def cmd_stub(args: argparse.Namespace) -> int:
         server.run(duration=args.duration)
     finally:
         c = server.counters
-        print("stub: stopped at t = {:.2f} s; links {} opened, {} closed; frames {} used, {} "
-              "rejected, {} unexpected; mocap {} sent, {} dropped, {} blacked out; watchdog "
-              "stops {}".format(world.time, c.links_opened, c.links_closed, c.frames,
-                                c.frames_rejected, c.unexpected, world.mocap.sent,
-                                world.mocap.dropped, world.mocap.blacked_out,
-                                sum(u.watchdog_stops for u in world.unicycles.values())),
-              flush=True)
+        print("stub: stopped at t = {:.2f} s; links {} opened, {} closed ({} by outages); "
+              "frames {} used, {} rejected, {} unexpected; mocap {} sent, {} dropped, {} "
+              "blacked out, {} corrupted; watchdog stops {}".format(
+                  world.time, c.links_opened, c.links_closed, c.outage_closes, c.frames,
+                  c.frames_rejected, c.unexpected, world.mocap.sent, world.mocap.dropped,
+                  world.mocap.blacked_out, world.mocap.corrupted,
+                  sum(u.watchdog_stops for u in world.unicycles.values())), flush=True)
         server.close()
     return 0
 
@@ -422,6 +448,13 @@ def build_parser() -> argparse.ArgumentParser:
     stub.add_argument("--dropout", type=float, default=0.0, help="probability a sample is lost")
     stub.add_argument("--blackout", type=_blackout, action="append", default=[],
                       metavar="BODY:START:END", help="no mocap for BODY between two sim times")
+    stub.add_argument("--bad-poses", type=_bad_poses, action="append", default=[],
+                      metavar="BODY:START:END:KIND",
+                      help="send bad poses of BODY between two sim times; KIND nan, inf, arena "
+                           "(50 m out) or jump (2 m off)")
+    stub.add_argument("--link-outage", type=_blackout, action="append", default=[],
+                      metavar="BODY:START:END",
+                      help="close BODY's command link at START and refuse it until END")
     stub.add_argument("--watchdog", type=float, default=0.25, help="command watchdog, s (0.25)")
     stub.add_argument("--seed", type=int, default=0, help="seed of the mocap noise (0)")
     stub.add_argument("--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING"))

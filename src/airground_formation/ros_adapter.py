@@ -18,8 +18,8 @@ from airground_formation import protocol
 from airground_formation.gains import load_controller_gains
 from airground_formation.links import MocapReceiver, RobotLink
 from airground_formation.jammer import JammerLimits, JammerScript
-from airground_formation.msg import (AttitudeCommand, FormationError, LinkStatus, ObstacleArray,
-                                     ObstacleDistances)
+from airground_formation.msg import (AttitudeCommand, FormationError, LinkStatus, MocapStatus,
+                                     ObstacleArray, ObstacleDistances)
 from airground_formation.plotting import desired_points
 from airground_formation.scenario import load_scenario
 from airground_formation.station import (DroneControllerCore, FormationMonitorCore,
@@ -44,7 +44,9 @@ def _pose_limits():
     lo = _param("arena_min", [-10.0, -10.0, -0.5])
     hi = _param("arena_max", [10.0, 10.0, 5.0])
     return PoseLimits(arena_min=tuple(float(v) for v in lo), arena_max=tuple(float(v) for v in hi),
-                      max_speed=float(_param("max_speed", 5.0)),
+                      max_speed=float(_param("max_speed", 1.0)),
+                      body_max_speed=tuple((str(k), float(v)) for k, v in dict(
+                          _param("body_max_speed", {"drone": 3.0})).items()),
                       stale_timeout=float(_param("stale_timeout", 0.1)))
 
 
@@ -102,7 +104,7 @@ def run_mocap_relay() -> None:
         _fatal("cannot bind udp {}:{}".format(host, port), exc)
     clock_pub = rospy.Publisher("/clock", Clock, queue_size=10) if publish_clock else None
     bodies = [str(b) for b in _param("bodies", ["drone", "g1", "g2", "jammer"])]
-    tracks = {b: TrackedBody(limits) for b in bodies}
+    tracks = {b: TrackedBody(limits.for_body(b)) for b in bodies}
     mappers = {b: StampMapper() for b in bodies}
     pose_pubs = {b: rospy.Publisher(POSE_TOPIC.format(b), PoseStamped, queue_size=1)
                  for b in bodies}
@@ -110,9 +112,12 @@ def run_mocap_relay() -> None:
                                      queue_size=1) for b in bodies}
     stale_pubs = {b: rospy.Publisher("/vrpn_client_node/{}/stale".format(b), Bool,
                                      queue_size=1, latch=True) for b in bodies}
+    status_pubs = {b: rospy.Publisher("/mocap_relay/{}/status".format(b), MocapStatus,
+                                      queue_size=1, latch=True) for b in bodies}
     unknown = set()
     rospy.loginfo("mocap_relay: udp %s:%d, clock %s", host, receiver.port, publish_clock)
     last_report = 0.0
+    reported = {}  # what has been logged of the rejections (logged when they grow)
     while not rospy.is_shutdown():
         for item in receiver.receive(0.05):
             if isinstance(item, float):
@@ -156,14 +161,25 @@ def run_mocap_relay() -> None:
                 stale = track.stale(now)
                 stale_pubs[name].publish(Bool(data=stale))
                 rej = track.filter.rejected
-                if rej.total:
-                    rospy.logwarn_throttle(5.0, "mocap_relay: {} rejected {} poses (non-finite {}, "
-                                           "arena {}, jump {}, quaternion {}, old {})".format(
-                                               name, rej.total, rej.non_finite, rej.out_of_arena,
-                                               rej.jump, rej.bad_quaternion, rej.old))
-            if receiver.counters.rejected:
-                rospy.logwarn_throttle(5.0, "mocap_relay: {} bad datagrams ({})".format(
-                    receiver.counters.rejected, receiver.last_error))
+                status = MocapStatus(body=name, stale=stale, accepted=track.filter.accepted,
+                                     rejected_non_finite=rej.non_finite,
+                                     rejected_out_of_arena=rej.out_of_arena,
+                                     rejected_jump=rej.jump,
+                                     rejected_bad_quaternion=rej.bad_quaternion,
+                                     rejected_old=rej.old,
+                                     datagrams_rejected=receiver.counters.rejected)
+                status.header.stamp = rospy.Time.from_sec(now)
+                status_pubs[name].publish(status)
+                if rej.total > reported.get(name, 0):
+                    reported[name] = rej.total
+                    rospy.logwarn("mocap_relay: %s: %d poses rejected so far (non-finite %d, "
+                                  "arena %d, jump %d, quaternion %d, old %d)", name, rej.total,
+                                  rej.non_finite, rej.out_of_arena, rej.jump,
+                                  rej.bad_quaternion, rej.old)
+            if receiver.counters.rejected > reported.get("<datagrams>", 0):
+                reported["<datagrams>"] = receiver.counters.rejected
+                rospy.logwarn("mocap_relay: %d bad datagrams so far (last: %s)",
+                              receiver.counters.rejected, receiver.last_error)
     receiver.close()
 
 
@@ -344,7 +360,7 @@ def run_obstacles() -> None:
         _fatal("obstacles", exc)
     cone_radius = float(_param("cone_radius", scenario.obstacle_radius))
     jammer_radius = float(_param("jammer_radius", 0.13))
-    jammer = TrackedBody(_pose_limits())
+    jammer = TrackedBody(_pose_limits().for_body("jammer"))
     lock = threading.Lock()
     rospy.Subscriber(_param("jammer_topic", POSE_TOPIC.format("jammer")), PoseStamped,
                      _tracker_callback(jammer, lock), queue_size=1)
@@ -610,7 +626,7 @@ def run_jammer_script() -> None:
     except Exception as exc:
         _fatal("jammer_script", exc)
     lock = threading.Lock()
-    tracks = {b: TrackedBody(_pose_limits(), track_velocity=False)
+    tracks = {b: TrackedBody(_pose_limits().for_body(b), track_velocity=False)
               for b in ("jammer", "drone", "g1", "g2")}
     for body, track in tracks.items():
         rospy.Subscriber(POSE_TOPIC.format(body), PoseStamped, _tracker_callback(track, lock),

@@ -87,13 +87,37 @@ class VelocityEstimator:
 
 @dataclass(frozen=True)
 class PoseLimits:
-    """What a plausible mocap pose is: inside the arena, no faster than max_speed."""
+    """What a plausible mocap pose is: inside the arena, no faster than the body's speed
+    limit. A ground robot drives at most 0.5 m/s (Section 4), so its poses may move at most
+    1 m/s (``max_speed``); the drone's limit is in ``body_max_speed``."""
 
     arena_min: Tuple[float, float, float] = (-10.0, -10.0, -0.5)
     arena_max: Tuple[float, float, float] = (10.0, 10.0, 5.0)
-    max_speed: float = 5.0      # m/s between consecutive samples
+    max_speed: float = 1.0      # m/s between consecutive samples, for a body not listed below
+    body_max_speed: Tuple[Tuple[str, float], ...] = (("drone", 3.0),)
     stale_timeout: float = 0.1  # s without a valid pose: the body is stale
     restart_jump: float = 1.0   # s: a stamp this much older than the last means a restart
+
+
+    def __post_init__(self) -> None:
+        for name in ("max_speed", "stale_timeout", "restart_jump"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError("{} must be positive, got {!r}".format(name, value))
+        for body, value in self.body_max_speed:
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError("body_max_speed/{} must be positive, got {!r}".format(body, value))
+        if len(self.arena_min) != 3 or len(self.arena_max) != 3 or not all(
+                math.isfinite(lo) and math.isfinite(hi) and lo < hi
+                for lo, hi in zip(self.arena_min, self.arena_max)):
+            raise ValueError("arena_min must be below arena_max, 3 finite numbers each, got {} "
+                             "and {}".format(self.arena_min, self.arena_max))
+
+    def for_body(self, name: str) -> "PoseLimits":
+        """These limits with ``max_speed`` set to ``name``'s speed limit."""
+        speed = dict(self.body_max_speed).get(name, self.max_speed)
+        return PoseLimits(self.arena_min, self.arena_max, speed, self.body_max_speed,
+                          self.stale_timeout, self.restart_jump)
 
 
 @dataclass
@@ -183,7 +207,7 @@ class DroneControllerCore:
     def __init__(self, gains: ControllerGains, target: FormationTarget, limits: PoseLimits) -> None:
         self.feedback = control.drone_feedback_matrix(gains)
         self.target = target
-        self.drone = TrackedBody(limits)
+        self.drone = TrackedBody(limits.for_body("drone"))
 
     def step(self, now: float) -> Tuple[float, float, bool]:
         """(phi, theta, ok): a level attitude (0, 0) and ok=False when the pose is stale."""
@@ -215,8 +239,9 @@ class GroundControllerCore:
         self.target = target
         self.limits = limits
         self.apf_enabled = apf_enabled
-        self.own = TrackedBody(pose_limits, track_velocity=False)
-        self.reference = TrackedBody(pose_limits, track_velocity=False)
+        self.own = TrackedBody(pose_limits.for_body(role), track_velocity=False)
+        self.reference = TrackedBody(pose_limits.for_body("drone" if role == "g1" else "g1"),
+                                     track_velocity=False)
         self.static_obstacles = np.zeros((0, 2))
         self.dynamic_obstacles = np.zeros((0, 2))
         self.dynamic_stamp = -math.inf
@@ -278,7 +303,7 @@ class FormationMonitorCore:
         self.r = r
         self.epsilon = epsilon
         self.collision_distance = 2.0 * d_safe
-        self.bodies = {name: TrackedBody(pose_limits, track_velocity=False)
+        self.bodies = {name: TrackedBody(pose_limits.for_body(name), track_velocity=False)
                        for name in ("drone", "g1", "g2")}
         self.start = None  # type: Optional[float]
         self.settled_since = None  # type: Optional[float]

@@ -47,6 +47,7 @@ class ServerCounters:
     frames: int = 0
     frames_rejected: int = 0
     unexpected: int = 0
+    outage_closes: int = 0     # links closed or refused by a scheduled link outage
 
 
 class StubServer:
@@ -129,6 +130,10 @@ class StubServer:
                 name = proto.decode_hello(frame)
                 if name not in world.bodies:
                     raise proto.BadPayload("unknown body {!r}".format(name))
+                if world.link_outage(name):
+                    self.counters.outage_closes += 1
+                    self._close(link, "link outage of {}".format(name))
+                    return
                 link.body = name
             elif link.body is None:
                 raise proto.BadPayload("command before HELLO")
@@ -189,6 +194,9 @@ class StubServer:
             for link in list(self.links.values()):
                 if link.body is None and now - link.opened > HELLO_TIMEOUT:
                     self._close(link, "no HELLO within {} s".format(HELLO_TIMEOUT))
+                elif link.body is not None and world.link_outage(link.body):
+                    self.counters.outage_closes += 1
+                    self._close(link, "link outage of {}".format(link.body))
             steps = 0
             while world.time + dt <= target + 1e-12 and steps < 50:
                 steps += 1

@@ -12,6 +12,9 @@ ROS-free and I/O-free: :mod:`airground_formation.stub` wraps it in sockets.
   commands stop.
 * Optitrack: poses of every body at the mocap rate with configurable noise, latency,
   random dropouts and scheduled blackouts.
+* Faults to inject (docs/reliability.md): scheduled blackouts, bad poses (NaN, inf,
+  out of the arena, implausible jumps) in a window, and link outages (the server closes
+  and refuses a robot's link in a window).
 """
 
 import collections
@@ -36,6 +39,8 @@ class StubConfig:
     mocap_latency: float = 0.0         # s
     mocap_dropout: float = 0.0         # probability that a sample is lost
     blackouts: Tuple[Tuple[str, float, float], ...] = ()  # (body, start, end) in sim time
+    bad_poses: Tuple[Tuple[str, float, float, str], ...] = ()  # (body, start, end, kind)
+    link_outages: Tuple[Tuple[str, float, float], ...] = ()  # (body, start, end): no link
     clock_rate: float = 50.0           # Hz of CLOCK frames (1/dt of the controllers, or a multiple)
     watchdog: float = 0.25             # s without commands before a robot stops
     v_max: float = 0.5                 # m/s
@@ -152,11 +157,36 @@ def quaternion(roll: float, pitch: float, yaw: float) -> Tuple[float, float, flo
             cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy)
 
 
+#: Kinds of bad pose the stub can send (``--bad-poses BODY:START:END:KIND``).
+BAD_POSE_KINDS = ("nan", "inf", "arena", "jump")
+
+
+def corrupt_pose(kind: str, x: float, y: float, z: float) -> Tuple[float, float, float]:
+    """The position a faulty mocap would report: NaN, infinite, 50 m out of the arena, or
+    jumped by 2 m (an implausible speed between two samples)."""
+    if kind == "nan":
+        return math.nan, y, z
+    if kind == "inf":
+        return x, math.inf, z
+    if kind == "arena":
+        return x + 50.0, y, z
+    if kind == "jump":
+        return x + 2.0, y, z
+    raise ValueError("bad pose kind must be one of {}, got {!r}".format(
+        ", ".join(BAD_POSE_KINDS), kind))
+
+
+def in_window(windows, name: str, t: float):
+    """The first (name, start, end, ...) window that holds ``t`` for ``name``, or None."""
+    return next((w for w in windows if w[0] == name and w[1] <= t < w[2]), None)
+
+
 @dataclass
 class MocapCounters:
     sent: int = 0
     dropped: int = 0
     blacked_out: int = 0
+    corrupted: int = 0
 
 
 class StubWorld:
@@ -198,7 +228,11 @@ class StubWorld:
         return out
 
     def _blacked_out(self, name: str) -> bool:
-        return any(b == name and t0 <= self.time < t1 for b, t0, t1 in self.config.blackouts)
+        return in_window(self.config.blackouts, name, self.time) is not None
+
+    def link_outage(self, name: str) -> bool:
+        """Whether ``name``'s command link must be down now (a scheduled outage)."""
+        return in_window(self.config.link_outages, name, self.time) is not None
 
     def _sample_mocap(self) -> None:
         cfg = self.config
@@ -219,6 +253,11 @@ class StubWorld:
             nx, ny, nz = self._rng.normal(0.0, cfg.mocap_noise, 3) if cfg.mocap_noise else (0, 0, 0)
             nyaw = self._rng.normal(0.0, cfg.mocap_heading_noise) if cfg.mocap_heading_noise else 0
             q = quaternion(roll, pitch, yaw + nyaw)
-            pose = Pose(name, self.time, x + nx, y + ny, z + nz, q[0], q[1], q[2], q[3])
+            x, y, z = x + nx, y + ny, z + nz
+            bad = in_window(cfg.bad_poses, name, self.time)
+            if bad is not None:
+                x, y, z = corrupt_pose(bad[3], x, y, z)
+                self.mocap.corrupted += 1
+            pose = Pose(name, self.time, x, y, z, q[0], q[1], q[2], q[3])
             self._pending.append((self.time + cfg.mocap_latency, pose))
             self.mocap.sent += 1

@@ -13,9 +13,10 @@ from airground_formation.scenario import load_scenario
 from airground_formation.simulation import make_setup, simulate
 
 ROSTESTS = ("formation_triangle_top.test", "formation_line_segment.test",
-            "formation_triangle_right.test", "faster_than_real_time.test", "stale_mocap.test",
+            "formation_triangle_right.test", "faster_than_real_time.test",
             "no_apf_halt.test", "teleop.test", "avoid_cones.test", "avoid_cones_swapped.test",
-            "jammer_script.test")
+            "jammer_script.test", "fault_dropout_drone.test", "fault_dropout_g1.test",
+            "fault_bad_poses.test", "fault_link_loss.test", "fault_respawn.test")
 
 
 @pytest.mark.parametrize("name", ROSTESTS)

@@ -35,6 +35,35 @@ def test_pose_filter_rejects_and_counts():
     assert f.accepted == 2
 
 
+def test_a_persistent_offset_stays_rejected_at_a_ground_robots_speed_limit():
+    """A rigid body reported 2 m off (a mislabelled marker set) for 0.9 s: at the drone's
+    3 m/s it looks plausible after 0.67 s, at a ground robot's 1 m/s it stays rejected."""
+    ground, drone = PoseFilter(LIMITS.for_body("g2")), PoseFilter(LIMITS.for_body("drone"))
+    for f in (ground, drone):
+        assert f.accept(0.0, 0.0, 0.0, 0.0, *Q0) is not None
+    t = 0.0
+    used = {"ground": 0, "drone": 0}
+    n = 0
+    while t < 0.9:
+        n += 1
+        t += 1.0 / 120
+        used["ground"] += ground.accept(t, 2.0, 0.0, 0.0, *Q0) is not None
+        used["drone"] += drone.accept(t, 2.0, 0.0, 0.0, *Q0) is not None
+    assert used["ground"] == 0 and ground.rejected.jump == n
+    assert used["drone"] > 0
+    assert ground.accept(t + 0.01, 0.01, 0.0, 0.0, *Q0) is not None  # the true pose again
+
+
+@pytest.mark.parametrize("kwargs,name", [
+    ({"max_speed": 0.0}, "max_speed"), ({"stale_timeout": float("nan")}, "stale_timeout"),
+    ({"body_max_speed": (("drone", -1.0),)}, "body_max_speed/drone"),
+    ({"arena_min": (0.0, 0.0, 0.0), "arena_max": (1.0, -1.0, 1.0)}, "arena_min"),
+])
+def test_pose_limits_refuse_bad_values(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        PoseLimits(**kwargs)
+
+
 def test_yaw_and_velocity():
     for yaw in (-3.0, -0.5, 0.0, 1.0, 3.1):
         assert yaw_from_quaternion(*quaternion(0.0, 0.0, yaw)) == pytest.approx(yaw)

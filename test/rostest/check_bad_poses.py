@@ -1,0 +1,82 @@
+#!/usr/bin/env python3
+"""rostest node: the stub sends bad poses (NaN, inf, out of the arena, 2 m jumps) in the
+windows of ~windows. The relay rejects and counts each (/mocap_relay/<body>/status), no
+published pose is non-finite, outside the arena or an implausible jump, the robots whose
+input it is stop during the window, every command stays finite, and the formation is
+reached after the last window."""
+
+import math
+import sys
+import threading
+import unittest
+
+import rospy
+import rostest
+
+from airground_formation.msg import MocapStatus
+from faultcheck import FleetLog
+
+FIELD = {"nan": "rejected_non_finite", "inf": "rejected_non_finite",
+         "arena": "rejected_out_of_arena", "jump": "rejected_jump"}
+#: the robots that stop when a body's pose is missing: itself, and whoever uses it
+USERS = {"drone": ("drone", "g1"), "g1": ("g1", "g2"), "g2": ("g2",)}
+
+
+class BadPosesTest(unittest.TestCase):
+    def test_bad_poses_rejected_counted_never_used(self):
+        rospy.init_node("check_bad_poses")
+        windows = [(str(b), float(t0), float(t1), str(k))
+                   for b, t0, t1, k in rospy.get_param("~windows")]
+        mocap_rate = float(rospy.get_param("~mocap_rate", 120.0))
+        hold = float(rospy.get_param("~hold", 1.0))
+        lock = threading.Lock()
+        status = {}
+
+        def on_status(msg):
+            with lock:
+                status[msg.body] = msg
+
+        for body in USERS:
+            rospy.Subscriber("/mocap_relay/{}/status".format(body), MocapStatus, on_status,
+                             queue_size=10)
+        log = FleetLog()
+        last_end = max(t1 for _, _, t1, _ in windows)
+        done = log.wait_for(lambda f: f.held_after(last_end + 0.5, hold) is not None,
+                            float(rospy.get_param("~wall_timeout", 100.0)))
+        with lock:
+            final = dict(status)
+        expected = {}
+        for body, t0, t1, kind in windows:
+            key = (body, FIELD[kind])
+            expected[key] = expected.get(key, 0) + (t1 - t0) * mocap_rate
+        report = []
+        for (body, field), n in sorted(expected.items()):
+            self.assertIn(body, final, "no status of {}".format(body))
+            got = getattr(final[body], field)
+            report.append("{} {} {} (sent about {:.0f})".format(body, field, got, n))
+            self.assertGreaterEqual(got, 0.8 * n, report[-1])
+        with log.lock:
+            for body, poses in log.poses.items():
+                for (s0, x0, y0), (s1, x1, y1) in zip(poses, poses[1:]):
+                    self.assertTrue(math.isfinite(x1) and math.isfinite(y1) and abs(x1) < 10
+                                    and abs(y1) < 10, "{} published a bad pose".format(body))
+                    speed = math.hypot(x1 - x0, y1 - y0) / max(s1 - s0, 1e-3)
+                    self.assertLess(speed, 5.0, "{} published a jump at {:.2f}".format(body, s1))
+            for body, cmds in log.cmds.items():
+                self.assertTrue(cmds and all(math.isfinite(a) and math.isfinite(b)
+                                             for _, a, b in cmds), body)
+            for body, t0, t1, kind in windows:
+                for robot in USERS[body]:
+                    # stale 0.1 s after the last good pose, plus 0.1 s to stop and deliver
+                    during = log.commands(robot, t0 + 0.2, t1 - 0.05)
+                    self.assertTrue(during and all(a == 0.0 and b == 0.0 for _, a, b in during),
+                                    "{} moved during the {} poses of {}".format(robot, kind,
+                                                                               body))
+            again = log.held_after(last_end + 0.5, hold)
+        rospy.loginfo("check_bad_poses: %s; formation held again at %s", "; ".join(report),
+                      again)
+        self.assertTrue(done and again is not None, "formation not reached after the faults")
+
+
+if __name__ == "__main__":
+    rostest.rosrun("airground_formation", "check_bad_poses", BadPosesTest, sys.argv)

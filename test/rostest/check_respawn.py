@@ -1,0 +1,72 @@
+#!/usr/bin/env python3
+"""rostest node: ~node (a controller) is killed with SIGKILL at ~kill_at s while the
+fleet moves. Its robot stops within the stub's watchdog, the fleet stays apart
+(G1-G2 beyond 2 d_Safe), roslaunch respawns the node (a new process), the robot drives
+again and the formation is reached."""
+
+import math
+import os
+import signal
+import sys
+import unittest
+import xmlrpc.client
+
+import rosgraph
+import rospy
+import rostest
+
+from faultcheck import FleetLog
+
+
+def node_pid(name):
+    try:
+        uri = rosgraph.Master(rospy.get_name()).lookupNode(name)
+    except rosgraph.MasterError:
+        return None
+    code, _, pid = xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())
+    return pid if code == 1 else None
+
+
+class RespawnTest(unittest.TestCase):
+    def test_killed_controller_is_respawned(self):
+        rospy.init_node("check_respawn")
+        node = rospy.get_param("~node", "/g1_controller")
+        robot = rospy.get_param("~robot", "g1")
+        kill_at = float(rospy.get_param("~kill_at", 2.5))
+        watchdog = float(rospy.get_param("~watchdog", 0.25))
+        d_safe = float(rospy.get_param("~d_safe", 0.13))
+        hold = float(rospy.get_param("~hold", 1.0))
+        log = FleetLog()
+        self.assertTrue(log.wait_for(lambda f: rospy.get_time() >= kill_at, 60.0))
+        pid = node_pid(node)
+        self.assertIsNotNone(pid, "no pid for {}".format(node))
+        os.kill(pid, signal.SIGKILL)
+        killed = rospy.get_time()
+        # the respawned node commands again: a command received well after the kill
+        resumed = log.wait_for(lambda f: f.commands(robot, killed + 0.5, math.inf), 60.0)
+        self.assertTrue(resumed, "{} was not respawned".format(node))
+        new_pid = node_pid(node)
+        ok = log.wait_for(lambda f: f.held_after(killed + 1.0, hold) is not None, 60.0)
+        with log.lock:
+            first_new = log.commands(robot, killed + 0.5, math.inf)[0][0]
+            last_old = max(t for t, _, _ in log.commands(robot, 0.0, killed + 0.5))
+            still = log.still_since(robot, killed, last_old + 0.3 if first_new - last_old > 0.6
+                                    else first_new)
+            g2 = {round(t, 3): (x, y) for t, x, y in log.poses["g2"]}
+            d12 = min(math.hypot(x - g2[round(t, 3)][0], y - g2[round(t, 3)][1])
+                      for t, x, y in log.poses["g1"] if round(t, 3) in g2), default=-1.0)
+            held = log.held_after(killed + 1.0, hold)
+        rospy.loginfo("check_respawn %s (pid %s -> %s): killed at %.2f s, last command %.2f s, "
+                      "%s still from %s, first command of the new node %.2f s (%.2f s "
+                      "without a controller), min d12 %.3f m, formation held at %s", node, pid,
+                      new_pid, killed, last_old, robot, still, first_new, first_new - last_old,
+                      d12, held)
+        self.assertNotEqual(new_pid, pid, "the node was not restarted")
+        self.assertIsNotNone(still, "{} kept moving without its controller".format(robot))
+        self.assertLessEqual(still - last_old, watchdog + 0.05, "stopped too late")
+        self.assertGreater(d12, 2.0 * d_safe, "G1 and G2 came too close")
+        self.assertTrue(ok and held is not None, "formation not reached after the respawn")
+
+
+if __name__ == "__main__":
+    rostest.rosrun("airground_formation", "check_respawn", RespawnTest, sys.argv)

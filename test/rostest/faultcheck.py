@@ -1,0 +1,104 @@
+"""Shared recording for the fault rostests (check_*.py import it from their own folder):
+every pose, command and formation sample of the live graph, stamped with the test's
+clock (the stub's simulated time), and helpers that read the records."""
+
+import math
+import threading
+import time
+
+import rospy
+from geometry_msgs.msg import PoseStamped, Twist
+
+from airground_formation.msg import AttitudeCommand, FormationError
+
+BODIES = ("drone", "g1", "g2")
+
+
+class FleetLog:
+    """Subscribes to the poses, the commands and /formation/error and keeps them all."""
+
+    def __init__(self, bodies=BODIES):
+        self.lock = threading.Lock()
+        self.poses = {b: [] for b in bodies}      # (stamp, x, y)
+        self.cmds = {b: [] for b in bodies}       # (receipt, a, b): v, w or roll, pitch
+        self.errors = []                          # (stamp, held_for, t_bar)
+        for body in bodies:
+            rospy.Subscriber("/vrpn_client_node/{}/pose".format(body), PoseStamped,
+                             self._on_pose(body), queue_size=200)
+            if body == "drone":
+                rospy.Subscriber("/drone/cmd_attitude", AttitudeCommand, self._on_attitude,
+                                 queue_size=200)
+            else:
+                rospy.Subscriber("/{}/cmd_vel".format(body), Twist, self._on_twist(body),
+                                 queue_size=200)
+        rospy.Subscriber("/formation/error", FormationError, self._on_error, queue_size=200)
+
+    def _on_pose(self, body):
+        def callback(msg):
+            p = msg.pose.position
+            with self.lock:
+                self.poses[body].append((msg.header.stamp.to_sec(), p.x, p.y))
+        return callback
+
+    def _on_attitude(self, msg):
+        with self.lock:
+            self.cmds["drone"].append((rospy.get_time(), msg.roll, msg.pitch))
+
+    def _on_twist(self, body):
+        def callback(msg):
+            with self.lock:
+                self.cmds[body].append((rospy.get_time(), msg.linear.x, msg.angular.z))
+        return callback
+
+    def _on_error(self, msg):
+        with self.lock:
+            self.errors.append((msg.header.stamp.to_sec(), msg.held_for, msg.t_bar))
+
+    # --- waiting ----------------------------------------------------------------------
+    def wait_for(self, condition, wall_timeout):
+        """Poll ``condition(self)`` (under the lock) until true or the wall deadline."""
+        deadline = time.monotonic() + wall_timeout
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            with self.lock:
+                if condition(self):
+                    return True
+            time.sleep(0.05)
+        with self.lock:
+            return bool(condition(self))
+
+    def held_after(self, t, hold):
+        """The first stamp after ``t`` at which the formation had held ``hold`` s, or None."""
+        return next((s for s, held, _ in self.errors if s > t and held >= hold), None)
+
+    # --- reading ----------------------------------------------------------------------
+    def last_pose_before(self, body, t):
+        stamps = [s for s, _, _ in self.poses[body] if s < t]
+        return max(stamps) if stamps else None
+
+    def first_zero_command(self, body, after):
+        """Receipt time of the first all-zero command after ``after``, or None."""
+        return next((t for t, a, b in self.cmds[body] if t >= after and a == 0.0 and b == 0.0),
+                    None)
+
+    def commands(self, body, t0, t1):
+        return [(t, a, b) for t, a, b in self.cmds[body] if t0 <= t < t1]
+
+    def still_since(self, body, t0, t1, tolerance=0.003):
+        """The earliest stamp in [t0, t1) from which the body's pose stays within
+        ``tolerance`` m of itself until t1 (it has stopped), or None."""
+        poses = [(s, x, y) for s, x, y in self.poses[body] if t0 <= s < t1]
+        if not poses:
+            return None
+        still = poses[-1]
+        for s, x, y in reversed(poses):
+            if math.hypot(x - poses[-1][1], y - poses[-1][2]) > tolerance:
+                break
+            still = (s, x, y)
+        return still[0]
+
+    def moved(self, body, t0, t1):
+        """Largest distance from its pose at t0 the body reached in [t0, t1)."""
+        poses = [(x, y) for s, x, y in self.poses[body] if t0 <= s < t1]
+        if not poses:
+            return 0.0
+        return max(math.hypot(x - poses[0][0], y - poses[0][1]) for x, y in poses)
