@@ -22,6 +22,9 @@ from airground_formation.msg import (AttitudeCommand, FormationError, LinkStatus
                                      ObstacleArray, ObstacleDistances)
 from airground_formation.plotting import desired_points
 from airground_formation.scenario import load_scenario
+from airground_formation.errors import ConfigError
+from airground_formation.validation import (finite_float, finite_vector, nonnegative_int,
+                                             port_number)
 from airground_formation.station import (DroneControllerCore, FormationMonitorCore,
                                          GroundControllerCore, PoseLimits, StampMapper,
                                          TrackedBody, obstacle_distances)
@@ -34,20 +37,78 @@ def _param(name, default):
     return rospy.get_param("~" + name, default)
 
 
+def _number(name, default, positive=False, nonnegative=False):
+    """A finite float parameter; a bad value ends the node with an error naming it."""
+    try:
+        return finite_float(_param(name, default), "~" + name, None,
+                            positive=positive, nonnegative=nonnegative)
+    except ConfigError as exc:
+        _fatal(rospy.get_name(), exc)
+
+
+def _port(name, default, allow_zero=False):
+    try:
+        return port_number(_param(name, default), "~" + name, None, allow_zero)
+    except ConfigError as exc:
+        _fatal(rospy.get_name(), exc)
+
+
+def _index(name, default):
+    try:
+        return nonnegative_int(_param(name, default), "~" + name)
+    except ConfigError as exc:
+        _fatal(rospy.get_name(), exc)
+
+
 def _scenario_and_gains():
     scenario = load_scenario(_param("scenario", "triangle_top"))
     gains = load_controller_gains(_param("gains", "") or scenario.gains_path)
     return scenario, gains
 
 
+def _body_speeds():
+    raw = _param("body_max_speed", {"drone": 3.0})
+    if not isinstance(raw, dict):
+        _fatal(rospy.get_name(), ConfigError("~body_max_speed", "must be a mapping body: m/s, "
+                                             "got {!r}".format(raw)))
+    try:
+        return tuple((str(k), finite_float(v, "~body_max_speed/{}".format(k), None,
+                                           positive=True)) for k, v in raw.items())
+    except ConfigError as exc:
+        _fatal(rospy.get_name(), exc)
+
+
 def _pose_limits():
-    lo = _param("arena_min", [-10.0, -10.0, -0.5])
-    hi = _param("arena_max", [10.0, 10.0, 5.0])
-    return PoseLimits(arena_min=tuple(float(v) for v in lo), arena_max=tuple(float(v) for v in hi),
-                      max_speed=float(_param("max_speed", 1.0)),
-                      body_max_speed=tuple((str(k), float(v)) for k, v in dict(
-                          _param("body_max_speed", {"drone": 3.0})).items()),
-                      stale_timeout=float(_param("stale_timeout", 0.1)))
+    try:
+        lo = finite_vector(_param("arena_min", [-10.0, -10.0, -0.5]), 3, "~arena_min")
+        hi = finite_vector(_param("arena_max", [10.0, 10.0, 5.0]), 3, "~arena_max")
+        return PoseLimits(arena_min=tuple(float(v) for v in lo),
+                          arena_max=tuple(float(v) for v in hi),
+                          max_speed=_number("max_speed", 1.0, positive=True),
+                          body_max_speed=_body_speeds(),
+                          stale_timeout=_number("stale_timeout", 0.1, positive=True))
+    except ConfigError as exc:
+        _fatal(rospy.get_name(), exc)
+    except ValueError as exc:
+        _fatal(rospy.get_name(), ConfigError("~arena_min/~arena_max", str(exc)))
+
+
+def _bodies(default):
+    """~bodies: a non-empty list of body names (drone, g1, g2, jammer)."""
+    raw = _param("bodies", default)
+    known = ("drone", "g1", "g2", "jammer")
+    if not isinstance(raw, list) or not raw or any(b not in known for b in raw):
+        _fatal(rospy.get_name(), ConfigError("~bodies", "must be a non-empty list of {}, got "
+                                             "{!r}".format(", ".join(known), raw)))
+    return [str(b) for b in raw]
+
+
+def _choice(name, default, choices):
+    value = _param(name, default)
+    if value not in choices:
+        _fatal(rospy.get_name(), ConfigError("~" + name, "must be one of {}, got {!r}".format(
+            ", ".join(choices), value)))
+    return value
 
 
 def _pose_tuple(msg):
@@ -87,12 +148,12 @@ def run_mocap_relay() -> None:
     ~publish_twist; /clock from the stub's CLOCK datagrams when ~publish_clock; ~stale
     flags per body."""
     rospy.init_node("mocap_relay")
-    host, port = _param("bind", "127.0.0.1"), int(_param("port", 7411))
+    host, port = _param("bind", "127.0.0.1"), _port("port", 7411, allow_zero=True)
     publish_clock = bool(_param("publish_clock", False))
-    use_sender_stamp = _param("stamp", "sender") == "sender"
+    use_sender_stamp = _choice("stamp", "sender", ("sender", "receipt")) == "sender"
     publish_twist = bool(_param("publish_twist", False))
     # As vrpn_client_ros's update_frequency: publish each body at most this often (Hz).
-    frequency = float(_param("update_frequency", 120.0))
+    frequency = _number("update_frequency", 120.0, positive=True)
     if not frequency > 0:
         _fatal("mocap_relay", ValueError("~update_frequency must be positive"))
     last_published = {}
@@ -103,7 +164,7 @@ def run_mocap_relay() -> None:
     except OSError as exc:
         _fatal("cannot bind udp {}:{}".format(host, port), exc)
     clock_pub = rospy.Publisher("/clock", Clock, queue_size=10) if publish_clock else None
-    bodies = [str(b) for b in _param("bodies", ["drone", "g1", "g2", "jammer"])]
+    bodies = _bodies(["drone", "g1", "g2", "jammer"])
     tracks = {b: TrackedBody(limits.for_body(b)) for b in bodies}
     mappers = {b: StampMapper() for b in bodies}
     pose_pubs = {b: rospy.Publisher(POSE_TOPIC.format(b), PoseStamped, queue_size=1)
@@ -219,11 +280,11 @@ def run_ground_controller() -> None:
     role = _param("role", "g1")
     try:
         scenario, gains = _scenario_and_gains()
-        limits = GroundLimits(r=gains.model.r, v_max=float(_param("v_max", 0.5)),
-                              omega_max=float(_param("omega_max", 0.5)),
-                              k_rep=float(_param("k_rep", 700.0)),
-                              d_rep=float(_param("d_rep", 5.0 * gains.model.r)),
-                              mass=float(_param("mass", 1.4)))
+        limits = GroundLimits(r=gains.model.r, v_max=_number("v_max", 0.5, positive=True),
+                              omega_max=_number("omega_max", 0.5, positive=True),
+                              k_rep=_number("k_rep", 700.0, nonnegative=True),
+                              d_rep=_number("d_rep", 5.0 * gains.model.r, positive=True),
+                              mass=_number("mass", 1.4, positive=True))
         mode = _param("mode", "ideal")
         if mode not in ("ideal", "no_apf"):
             raise ValueError("~mode must be ideal or no_apf, got {!r}".format(mode))
@@ -276,8 +337,8 @@ def run_tcp_bridge() -> None:
     """Command topics in, protocol frames to the robots (or the stub) out, one TCP link per
     robot, reconnecting with back-off; /bridge/<body>/status (LinkStatus) at 2 Hz."""
     rospy.init_node("tcp_bridge")
-    host, port = _param("host", "127.0.0.1"), int(_param("port", 7410))
-    bodies = list(_param("bodies", ["drone", "g1", "g2"]))
+    host, port = _param("host", "127.0.0.1"), _port("port", 7410)
+    bodies = _bodies(["drone", "g1", "g2"])
     # ~peers: {body: "host:port"} for robots on their own hosts (a lab); else host:port.
     peers = dict(_param("peers", {}) or {})
     addresses = {}
@@ -290,8 +351,8 @@ def run_tcp_bridge() -> None:
             _fatal("tcp_bridge", ValueError("~peers/{}: expected host:port, got {!r}".format(
                 body, text)))
     links = {b: RobotLink(b, addresses[b][0], addresses[b][1],
-                          min_backoff=float(_param("min_backoff", 0.1)),
-                          max_backoff=float(_param("max_backoff", 2.0))) for b in bodies}
+                          min_backoff=_number("min_backoff", 0.1, positive=True),
+                          max_backoff=_number("max_backoff", 2.0, positive=True)) for b in bodies}
     locks = {b: threading.Lock() for b in bodies}
 
     def twist_callback(body):
@@ -358,8 +419,8 @@ def run_obstacles() -> None:
         scenario = load_scenario(_param("scenario", "triangle_top"))
     except Exception as exc:
         _fatal("obstacles", exc)
-    cone_radius = float(_param("cone_radius", scenario.obstacle_radius))
-    jammer_radius = float(_param("jammer_radius", 0.13))
+    cone_radius = _number("cone_radius", scenario.obstacle_radius, nonnegative=True)
+    jammer_radius = _number("jammer_radius", 0.13, nonnegative=True)
     jammer = TrackedBody(_pose_limits().for_body("jammer"))
     lock = threading.Lock()
     rospy.Subscriber(_param("jammer_topic", POSE_TOPIC.format("jammer")), PoseStamped,
@@ -434,15 +495,15 @@ def run_formation_monitor() -> None:
         scenario, gains = _scenario_and_gains()
     except Exception as exc:
         _fatal("formation_monitor", exc)
-    epsilon = float(_param("epsilon", scenario.epsilon))
+    epsilon = _number("epsilon", scenario.epsilon, positive=True)
     core = FormationMonitorCore(scenario.target, gains.model.r, epsilon,
-                                d_safe=float(_param("d_safe", 0.13)), pose_limits=_pose_limits())
+                                d_safe=_number("d_safe", 0.13, positive=True), pose_limits=_pose_limits())
     lock = threading.Lock()
     for body in ("drone", "g1", "g2"):
         rospy.Subscriber(POSE_TOPIC.format(body), PoseStamped,
                          _tracker_callback(core.bodies[body], lock), queue_size=1)
     pub = rospy.Publisher("/formation/error", FormationError, queue_size=10)
-    d_safe = float(_param("d_safe", 0.13))
+    d_safe = _number("d_safe", 0.13, positive=True)
     obstacles = {"msg": None}
     distance_pub = rospy.Publisher("/formation/obstacle_distances", ObstacleDistances,
                                    queue_size=10)
@@ -469,7 +530,7 @@ def run_formation_monitor() -> None:
         distance_pub.publish(msg)
 
     halt_pub = rospy.Publisher("/formation/halt", Bool, queue_size=1, latch=True)
-    halt_on_collision = _param("mode", "ideal") == "no_apf"
+    halt_on_collision = _choice("mode", "ideal", ("ideal", "no_apf")) == "no_apf"
 
     def on_command(_msg):
         with lock:
@@ -477,8 +538,8 @@ def run_formation_monitor() -> None:
 
     rospy.Subscriber("/drone/cmd_attitude", AttitudeCommand, on_command, queue_size=1)
     markers = rospy.Publisher("/formation/markers", MarkerArray, queue_size=1, latch=True)
-    hold_time = float(_param("hold_time", 0.0))
-    duration = float(_param("duration", 0.0))
+    hold_time = _number("hold_time", 0.0, nonnegative=True)
+    duration = _number("duration", 0.0, nonnegative=True)
     state = {"start": None, "collisions": 0, "reported": False, "last_markers": -1e9}
 
     def finish(reason):
@@ -535,11 +596,11 @@ def run_teleop_keyboard() -> None:
     from airground_formation.teleop import HELP, KeyboardTeleop
     rospy.init_node("teleop_keyboard")
     try:
-        core = KeyboardTeleop(speed=float(_param("speed", 0.3)), turn=float(_param("turn", 0.5)),
-                              max_speed=float(_param("max_speed", 0.5)),
-                              max_turn=float(_param("max_turn", 0.5)),
-                              key_timeout=float(_param("key_timeout", 0.5)))
-        rate = float(_param("repeat_rate", 10.0))
+        core = KeyboardTeleop(speed=_number("speed", 0.3, positive=True), turn=_number("turn", 0.5, positive=True),
+                              max_speed=_number("max_speed", 0.5, positive=True),
+                              max_turn=_number("max_turn", 0.5, positive=True),
+                              key_timeout=_number("key_timeout", 0.5, positive=True))
+        rate = _number("repeat_rate", 10.0, positive=True)
         if not rate > 0:
             raise ValueError("~repeat_rate must be positive")
     except ValueError as exc:
@@ -588,11 +649,11 @@ def run_teleop_joy() -> None:
     from airground_formation.teleop import JoyTeleop
     rospy.init_node("teleop_joy")
     try:
-        core = JoyTeleop(enable_button=int(_param("enable_button", 0)),
-                         axis_linear=int(_param("axis_linear", 1)),
-                         axis_angular=int(_param("axis_angular", 0)),
-                         scale_linear=float(_param("scale_linear", 0.5)),
-                         scale_angular=float(_param("scale_angular", 0.5)))
+        core = JoyTeleop(enable_button=_index("enable_button", 0),
+                         axis_linear=_index("axis_linear", 1),
+                         axis_angular=_index("axis_angular", 0),
+                         scale_linear=_number("scale_linear", 0.5),
+                         scale_angular=_number("scale_angular", 0.5))
     except ValueError as exc:
         _fatal("teleop_joy", exc)
     pub = rospy.Publisher(_param("topic", "/jammer/cmd_vel"), Twist, queue_size=1)
@@ -618,9 +679,9 @@ def run_jammer_script() -> None:
         if not scenario.jammer_path:
             raise ValueError("scenario {!r} has no jammer.path".format(scenario.name))
         script = JammerScript(scenario.jammer_path, JammerLimits(
-            r=float(_param("r", 0.1)), gain=float(_param("gain", 1.0)),
-            v_max=float(_param("v_max", 0.5)), omega_max=float(_param("omega_max", 0.5))))
-        rate = float(_param("rate", 50.0))
+            r=_number("r", 0.1, positive=True), gain=_number("gain", 1.0, positive=True),
+            v_max=_number("v_max", 0.5, positive=True), omega_max=_number("omega_max", 0.5, positive=True)))
+        rate = _number("rate", 50.0, positive=True)
         if not rate > 0:
             raise ValueError("~rate must be positive, got {!r}".format(rate))
     except Exception as exc:

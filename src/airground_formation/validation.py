@@ -114,3 +114,20 @@ def weight_matrix(value: Any, size: int, key: str, source: Optional[str] = None,
         raise ConfigError(key, "must be positive semidefinite (smallest eigenvalue {:.3g})".format(
             eig_min), source)
     return mat
+
+
+def port_number(value: Any, key: str, source: Optional[str] = None, allow_zero: bool = False
+                ) -> int:
+    """A TCP/UDP port, 1..65535 (0 too with ``allow_zero``: the system picks one)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(key, "must be a port number, got {!r}".format(value), source)
+    if not (0 if allow_zero else 1) <= value <= 65535:
+        raise ConfigError(key, "must be a port in 1..65535, got {}".format(value), source)
+    return value
+
+
+def nonnegative_int(value: Any, key: str, source: Optional[str] = None) -> int:
+    """An integer >= 0 (a button or axis index)."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise ConfigError(key, "must be an integer >= 0, got {!r}".format(value), source)
+    return value

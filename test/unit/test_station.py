@@ -280,6 +280,17 @@ def test_a_closed_link_never_reconnects():
         listener.close()
 
 
+def test_a_peer_name_that_does_not_resolve_is_a_failed_attempt():
+    """In docker compose the robot's host name may not resolve until its container is
+    up: the link must back off and retry, not raise out of poll()."""
+    link = RobotLink("g1", "no-such-host.invalid", 7410, min_backoff=0.01, max_backoff=0.02)
+    for _ in range(3):
+        assert link.poll() is False
+        threading.Event().wait(0.03)
+    assert link.counters.lookup_failures >= 2 and not link.connected
+    link.close()
+
+
 def test_second_relay_on_the_same_port_fails():
     first = MocapReceiver("127.0.0.1", 0)
     try:

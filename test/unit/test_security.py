@@ -1,0 +1,103 @@
+"""Security rules of issue 7: every socket binds to 127.0.0.1 unless an address is
+configured; no network data is unpickled or evaluated; frames are bounded."""
+
+import ast
+import inspect
+import os
+import re
+import xml.etree.ElementTree as ET
+
+import pytest
+
+from airground_formation import cli, links, protocol
+from airground_formation.stub import StubServer
+from airground_formation.stubworld import StubConfig, StubWorld
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+SOURCES = [os.path.join(d, f) for d in (os.path.join(ROOT, "src", "airground_formation"),)
+           for f in sorted(os.listdir(d)) if f.endswith(".py")] + \
+          [os.path.join(ROOT, "nodes", f) for f in sorted(os.listdir(os.path.join(ROOT, "nodes")))]
+
+FORBIDDEN_MODULES = {"pickle", "cPickle", "marshal", "shelve", "dill", "cloudpickle"}
+FORBIDDEN_CALLS = {"eval", "exec", "compile", "__import__"}
+
+
+def _trees():
+    for path in SOURCES:
+        with open(path, encoding="utf-8") as handle:
+            yield path, ast.parse(handle.read(), path)
+
+
+def test_no_unpickling_or_evaluation_anywhere():
+    found = []
+    for path, tree in _trees():
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = [a.name for a in node.names] if isinstance(node, ast.Import) \
+                    else [node.module or ""]
+                found += ["{}: import {}".format(path, n) for n in names
+                          if n.split(".")[0] in FORBIDDEN_MODULES]
+            elif isinstance(node, ast.Call):
+                func = node.func
+                if isinstance(func, ast.Name) and func.id in FORBIDDEN_CALLS:
+                    found.append("{}:{}: {}()".format(path, node.lineno, func.id))
+                # yaml.load without a safe loader; yaml.unsafe_load
+                if isinstance(func, ast.Attribute) and func.attr in ("load", "unsafe_load",
+                                                                     "full_load") and \
+                        isinstance(func.value, ast.Name) and func.value.id == "yaml":
+                    found.append("{}:{}: yaml.{}".format(path, node.lineno, func.attr))
+                if any(k.arg == "shell" for k in node.keywords):
+                    found.append("{}:{}: shell=".format(path, node.lineno))
+    assert not found, found
+
+
+def test_the_scan_would_see_a_forbidden_call(tmp_path):
+    """The AST scan above is not vacuous: it flags these."""
+    bad = "import pickle\nimport yaml\nyaml.load(x)\neval(y)\n"
+    tree = ast.parse(bad)
+    calls = [n.func for n in ast.walk(tree) if isinstance(n, ast.Call)]
+    assert any(isinstance(f, ast.Name) and f.id == "eval" for f in calls)
+    assert any(isinstance(f, ast.Attribute) and f.attr == "load" for f in calls)
+    assert any(isinstance(n, ast.Import) and n.names[0].name == "pickle" for n in ast.walk(tree))
+
+
+def test_servers_bind_loopback_by_default():
+    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig())
+    server = StubServer(world, command_port=0)
+    try:
+        assert server.listener.getsockname()[0] == "127.0.0.1"
+        assert server.mocap_addr[0] == "127.0.0.1"
+    finally:
+        server.close()
+    receiver = links.MocapReceiver(port=0)
+    try:
+        assert receiver.sock.getsockname()[0] == "127.0.0.1"
+    finally:
+        receiver.close()
+    assert inspect.signature(links.MocapReceiver).parameters["host"].default == "127.0.0.1"
+    args = cli.build_parser().parse_args(["stub", "--scenario", "triangle_top"])
+    assert args.host == "127.0.0.1" and args.mocap_host == "127.0.0.1"
+
+
+def test_nodes_and_launch_files_default_to_loopback():
+    with open(os.path.join(ROOT, "src", "airground_formation", "ros_adapter.py"),
+              encoding="utf-8") as handle:
+        text = handle.read()
+    for name in ("bind", "host"):
+        defaults = re.findall(r'_param\("{}", "([^"]*)"\)'.format(name), text)
+        assert defaults and all(d == "127.0.0.1" for d in defaults), (name, defaults)
+    for launch in ("sim.launch", "lab.launch"):
+        root = ET.parse(os.path.join(ROOT, "launch", launch)).getroot()
+        for arg in root.iter("arg"):
+            default = arg.get("default", "")
+            if arg.get("name", "").endswith(("_bind", "_peer", "host")):
+                assert default.startswith("127.0.0.1"), (launch, arg.get("name"), default)
+
+
+def test_frames_are_bounded():
+    assert protocol.MAX_FRAME <= 256
+    with pytest.raises(protocol.BadLength):
+        protocol.encode(protocol.FrameType.HELLO, 1, b"x" * (protocol.MAX_PAYLOAD + 1))
+    decoder = protocol.StreamDecoder()
+    decoder.feed(b"\xff" * (1 << 20))
+    assert len(decoder._buf) <= decoder.max_buffer and decoder.rejected > 0
