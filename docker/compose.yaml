@@ -1,0 +1,79 @@
+# The testbed as three containers on one network, all from docker/Dockerfile:
+#   master   the ROS master (roscore)
+#   stub     the stand-in for FL-AIR, the JetBots and Optitrack (not a ROS node): commands
+#            on tcp stub:7410, mocap datagrams to udp station:7411
+#   station  the ground station, launch/lab.launch (wall-clock time), with its relay bound
+#            to 0.0.0.0 and its robot links pointing at the stub
+#
+#   docker compose -f docker/compose.yaml up --build
+#   SCENARIO=exp_line_segment docker compose -f docker/compose.yaml up
+#
+# SCENARIO must name the same shipped scenario for the stub and the station; the
+# default is a Section 5 one, since lab.launch uses the experimental gains.
+# Checked by test/unit/test_deploy_files.py (not run on the development machines, which
+# have no Docker engine).
+name: airground_formation
+
+x-airground: &airground
+  build:
+    context: ..
+    dockerfile: docker/Dockerfile
+  image: airground_formation:latest
+  stop_signal: SIGINT
+
+services:
+  master:
+    <<: *airground
+    command: ["roscore"]
+    environment:
+      ROS_MASTER_URI: http://master:11311
+      ROS_HOSTNAME: master
+    expose:
+      - "11311"
+
+  stub:
+    <<: *airground
+    command:
+      - .venv/bin/python
+      - -m
+      - airground_formation
+      - stub
+      - --scenario
+      - ${SCENARIO:-exp_triangle_top}
+      - --host
+      - 0.0.0.0
+      - --command-port
+      - "7410"
+      - --mocap-host
+      - station
+      - --mocap-port
+      - "7411"
+      - --log-level
+      - INFO
+    environment:
+      ROS_MASTER_URI: http://master:11311
+      ROS_HOSTNAME: stub
+    expose:
+      - "7410/tcp"
+
+  station:
+    <<: *airground
+    command:
+      - bash
+      - -c
+      - >-
+        source scripts/env.sh &&
+        exec roslaunch --wait airground_formation lab.launch
+        scenario:=${SCENARIO:-exp_triangle_top}
+        drone_peer:=stub:7410 g1_peer:=stub:7410 g2_peer:=stub:7410
+        mocap_bind:=0.0.0.0 mocap_port:=7411
+    environment:
+      ROS_MASTER_URI: http://master:11311
+      ROS_HOSTNAME: station
+    expose:
+      - "7411/udp"
+    depends_on:
+      master:
+        condition: service_started
+      stub:
+        condition: service_started
