@@ -16,7 +16,10 @@
   <arg name="g1_peer" default="127.0.0.1:7410" doc="JetBot G1 driver, host:port"/>
   <arg name="g2_peer" default="127.0.0.1:7410" doc="JetBot G2 driver, host:port"/>
   <arg name="jammer_peer" default="127.0.0.1:7410" doc="the jammer robot's driver, host:port"/>
+  <arg name="jammer" default="false" doc="bridge /jammer/cmd_vel to the jammer robot at jammer_peer"/>
   <arg name="stale_timeout" default="0.1"/>
+  <arg name="hold_time" default="0" doc="end the launch once the formation held this long (s); 0: never"/>
+  <arg name="duration" default="0" doc="end the launch after this many seconds of formation data; 0: never"/>
 
   <param name="/use_sim_time" value="false"/>
 
@@ -49,13 +52,17 @@
   <node name="obstacles" pkg="airground_formation" type="obstacles">
     <param name="scenario" value="$(arg scenario)"/>
   </node>
-  <node name="formation_monitor" pkg="airground_formation" type="formation_monitor" output="screen">
+  <node name="formation_monitor" pkg="airground_formation" type="formation_monitor"
+        output="screen" required="$(eval float(arg('hold_time')) > 0 or float(arg('duration')) > 0)">
     <param name="scenario" value="$(arg scenario)"/>
     <param name="mode" value="$(arg mode)"/>
     <param name="gains" value="$(arg gains)"/>
+    <param name="hold_time" value="$(arg hold_time)"/>
+    <param name="duration" value="$(arg duration)"/>
   </node>
   <node name="tcp_bridge" pkg="airground_formation" type="tcp_bridge">
-    <rosparam param="bodies">[drone, g1, g2]</rosparam>
+    <rosparam unless="$(arg jammer)" param="bodies">[drone, g1, g2]</rosparam>
+    <rosparam if="$(arg jammer)" param="bodies">[drone, g1, g2, jammer]</rosparam>
     <param name="peers/drone" value="$(arg drone_peer)"/>
     <param name="peers/g1" value="$(arg g1_peer)"/>
     <param name="peers/g2" value="$(arg g2_peer)"/>
@@ -66,7 +73,7 @@
         args="-o $(arg bag_dir)/$(arg scenario) /vrpn_client_node/drone/pose
               /vrpn_client_node/g1/pose /vrpn_client_node/g2/pose /vrpn_client_node/jammer/pose
               /drone/cmd_attitude /g1/cmd_vel /g2/cmd_vel /jammer/cmd_vel /formation/error
-              /obstacles /bridge/drone/status /bridge/g1/status /bridge/g2/status"/>
+              /formation/obstacle_distances /obstacles /bridge/drone/status /bridge/g1/status /bridge/g2/status"/>
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz"
         args="-d $(find airground_formation)/config/formation.rviz"/>
 </launch>

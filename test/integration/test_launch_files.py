@@ -33,3 +33,16 @@ def test_launch_file_parses_and_is_portable(path, ros_env):
 def test_there_are_launch_files():
     names = {os.path.basename(p) for p in LAUNCH}
     assert {"sim.launch", "lab.launch", "replay.launch"} <= names
+
+
+@pytest.mark.parametrize("launch", ["lab.launch", "sim.launch"])
+def test_jammer_argument_bridges_the_jammer(launch, ros_env):
+    import yaml
+    path = os.path.join(ROOT, "launch", launch)
+    bodies = {}
+    for flag in ("true", "false"):
+        out = subprocess.run(["roslaunch", "--dump-params", path, "jammer:=" + flag], env=ros_env,
+                             stdout=subprocess.PIPE, universal_newlines=True, timeout=60,
+                             check=True).stdout
+        bodies[flag] = yaml.safe_load(out).get("/tcp_bridge/bodies", ["drone", "g1", "g2"])
+    assert "jammer" in bodies["true"] and "jammer" not in bodies["false"], bodies
