@@ -31,8 +31,12 @@ class MocapReceiver:
         self.last_error = ""
 
     def receive(self, timeout: float) -> List[Union[proto.Pose, float]]:
-        """Everything that arrived within ``timeout`` s: Pose tuples and clock times (floats)."""
+        """Everything that arrived within ``timeout`` s: Pose tuples and clock times (floats).
+
+        Returns once the socket is drained, or after ``timeout`` s even if datagrams keep
+        coming (a flood must not hold the caller; the rest waits for the next call)."""
         self.sock.settimeout(timeout)
+        deadline = time.monotonic() + timeout
         out = []  # type: List[Union[proto.Pose, float]]
         while True:
             try:
@@ -53,6 +57,8 @@ class MocapReceiver:
             except proto.FrameError as exc:
                 self.counters.rejected += 1
                 self.last_error = str(exc)
+            if time.monotonic() >= deadline:
+                break
             self.sock.settimeout(0.0)
         return out
 
@@ -65,6 +71,7 @@ class LinkCounters:
     connects: int = 0
     frames_sent: int = 0
     send_failures: int = 0
+    lookup_failures: int = 0   # connection attempts whose address did not resolve
 
 
 class RobotLink:
@@ -130,7 +137,11 @@ class RobotLink:
                 return False
             sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
             sock.setblocking(False)
-            err = sock.connect_ex(self.addr)
+            try:
+                err = sock.connect_ex(self.addr)
+            except OSError as exc:  # a host name that does not resolve (yet): retry later
+                err = exc.errno if exc.errno is not None else errno.EHOSTUNREACH
+                self.counters.lookup_failures += 1
             if err not in (0, errno.EINPROGRESS, errno.EWOULDBLOCK, errno.EALREADY):
                 self._failed(sock)
                 return False

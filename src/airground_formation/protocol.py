@@ -178,7 +178,18 @@ class StreamDecoder:
         self.errors = (self.errors + [reason])[-8:]
 
     def feed(self, data: bytes) -> List[Frame]:
-        """Add bytes; return the complete valid frames now available."""
+        """Add bytes; return the complete valid frames now available.
+
+        ``data`` is taken in slices, so the buffer stays within ``max_buffer`` bytes
+        however much is passed in one call."""
+        frames = []  # type: List[Frame]
+        view = memoryview(data)
+        step = max(1, self.max_buffer - MAX_FRAME)
+        for start in range(0, len(view), step):
+            frames.extend(self._feed(view[start:start + step]))
+        return frames
+
+    def _feed(self, data: memoryview) -> List[Frame]:
         self._buf.extend(data)
         frames = []
         while True:

@@ -46,7 +46,11 @@ class StampMapper:
         self._since = None  # type: Optional[float]
 
     def local(self, sender_stamp: float, receipt: float) -> float:
+        """The local stamp; a non-finite sender stamp is returned as NaN (the pose filter
+        rejects it) and never moves the offset."""
         delay = receipt - sender_stamp
+        if not math.isfinite(delay):
+            return math.nan
         if self.offset is None or delay < self.offset:
             self.offset, self._since = delay, receipt
         elif delay > self.offset + 0.5:

@@ -3,7 +3,9 @@
 * TCP server (default 127.0.0.1:7410): one link per robot. A client sends HELLO with
   the robot's name (``drone``, ``g1``, ``g2``, ``jammer``) within 2 s, then TWIST frames
   (unicycles) or ATTITUDE and DRONE_MODE frames (drone). Bad frames are counted and
-  dropped; a link that says nothing valid is closed; other links are unaffected.
+  dropped; a link that says nothing valid is closed; other links are unaffected. A new
+  HELLO for a body closes the body's older link (one link drives a body); connections
+  beyond MAX_CLIENTS are refused and counted.
 * UDP (default to 127.0.0.1:7411): one POSE datagram per body per mocap sample and
   CLOCK datagrams with the simulated time, which the relay publishes as /clock.
 
@@ -44,6 +46,8 @@ class Link:
 class ServerCounters:
     links_opened: int = 0
     links_closed: int = 0
+    links_refused: int = 0     # connections beyond MAX_CLIENTS, closed at once
+    links_superseded: int = 0  # older links of a body closed when a new one said HELLO
     frames: int = 0
     frames_rejected: int = 0
     unexpected: int = 0
@@ -66,7 +70,7 @@ class StubServer:
         self.listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self.listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self.listener.bind((host, command_port))
-        self.listener.listen(8)
+        self.listener.listen(MAX_CLIENTS)
         self.listener.setblocking(False)
         self.port = self.listener.getsockname()[1]
         self.selector.register(self.listener, selectors.EVENT_READ, None)
@@ -82,19 +86,25 @@ class StubServer:
 
     # --- sockets -----------------------------------------------------------------------
     def _accept(self) -> None:
-        try:
-            sock, peer = self.listener.accept()
-        except (BlockingIOError, InterruptedError):
-            return
-        if len(self.links) >= MAX_CLIENTS:
-            sock.close()
-            return
-        sock.setblocking(False)
-        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        self.links[sock.fileno()] = Link(sock, peer, self.clock())
-        self.selector.register(sock, selectors.EVENT_READ, sock.fileno())
-        self.counters.links_opened += 1
-        LOG.info("link from %s:%d", *peer)
+        """Accept every pending connection (one pass would leave a burst in the backlog)."""
+        while True:
+            try:
+                sock, peer = self.listener.accept()
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError as exc:  # e.g. EMFILE: try again on the next pass
+                LOG.warning("accept failed: %s", exc)
+                return
+            if len(self.links) >= MAX_CLIENTS:
+                self.counters.links_refused += 1
+                sock.close()
+                continue
+            sock.setblocking(False)
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            self.links[sock.fileno()] = Link(sock, peer, self.clock())
+            self.selector.register(sock, selectors.EVENT_READ, sock.fileno())
+            self.counters.links_opened += 1
+            LOG.info("link from %s:%d", *peer)
 
     def _close(self, link: Link, why: str) -> None:
         LOG.info("closing link %s (%s): %s", link.peer, link.body, why)
@@ -134,6 +144,11 @@ class StubServer:
                     self.counters.outage_closes += 1
                     self._close(link, "link outage of {}".format(name))
                     return
+                # One link drives a body: a newer HELLO (the bridge reconnecting while the
+                # old connection is half-open) replaces the older link.
+                for other in [o for o in self.links.values() if o is not link and o.body == name]:
+                    self.counters.links_superseded += 1
+                    self._close(other, "superseded by a new link of {}".format(name))
                 link.body = name
             elif link.body is None:
                 raise proto.BadPayload("command before HELLO")

@@ -1,6 +1,7 @@
 """Node logic without ROS: pose filtering, staleness, controllers, monitor; and the stub's
 watchdogs and links over real TCP and UDP sockets on 127.0.0.1."""
 
+import math
 import socket
 import threading
 
@@ -62,6 +63,17 @@ def test_a_persistent_offset_stays_rejected_at_a_ground_robots_speed_limit():
 def test_pose_limits_refuse_bad_values(kwargs, name):
     with pytest.raises(ValueError, match=name):
         PoseLimits(**kwargs)
+
+
+def test_stamp_mapper_keeps_the_sender_spacing_and_ignores_non_finite_stamps():
+    from airground_formation.station import StampMapper
+    m = StampMapper()
+    # sender clock 100 s behind, transport delay 5 ms, with one late datagram
+    assert m.local(0.0, 100.005) == pytest.approx(100.005)
+    assert m.local(0.01, 100.030) == pytest.approx(100.015)   # late: keeps the spacing
+    assert math.isnan(m.local(float("nan"), 100.04))
+    assert math.isnan(m.local(float("inf"), 100.05))
+    assert m.local(0.02, 100.025) == pytest.approx(100.025)   # the offset was not poisoned
 
 
 def test_yaw_and_velocity():
