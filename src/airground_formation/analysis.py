@@ -21,7 +21,7 @@ from airground_formation import control, models
 from airground_formation.bagfile import BagFormatError, PoseStreams, ReadReport
 from airground_formation.errors import AirGroundError, ConfigError
 from airground_formation.scenario import Scenario
-from airground_formation.settling import settling_index
+from airground_formation.settling import SettledStretch, within
 from airground_formation.validation import check_keys, load_yaml_mapping
 
 DEFAULT_TOPICS = {body: "/vrpn_client_node/{}/pose".format(body)
@@ -141,26 +141,6 @@ class StreamIntervals:
         return self.closed + ([(self.open, None)] if self.open is not None else [])
 
 
-class StreamSettling:
-    """t-bar of (33) over consecutive batches of errors, with :func:`settling_index` on
-    each batch: the first sample after the last unsettled one, None while the newest
-    sample is unsettled."""
-
-    def __init__(self, eps: float) -> None:
-        self.eps = eps
-        self.since = None  # type: Optional[float]
-        self._waiting = True  # the next settled sample starts a settled stretch
-
-    def add(self, t: np.ndarray, errors: np.ndarray) -> None:
-        if not len(t):
-            return
-        k = int(settling_index(errors, self.eps))
-        if k < 0:                      # the batch ends unsettled
-            self.since, self._waiting = None, True
-        elif k > 0 or self._waiting:   # a stretch starts inside the batch (or at its start)
-            self.since, self._waiting = float(t[k]), False
-
-
 class Decimator:
     """Keeps every k-th row of a stream, doubling k whenever more than ``limit`` are kept."""
 
@@ -240,7 +220,7 @@ class _Analysis:
         self.first = self.last = None  # type: Optional[float]
         self.final = ()  # type: Tuple[float, ...]
         self.min_d12 = math.inf
-        self.settle = {k: StreamSettling(eps) for k in ("all", "g1", "g2")}
+        self.settle = {k: SettledStretch(eps) for k in ("all", "g1", "g2")}
         self.collisions, self.broken = StreamIntervals(), StreamIntervals()
         self.reached = False
         self.obstacles = {"g1": {}, "g2": {}}  # type: Dict[str, Dict[str, float]]
@@ -273,7 +253,7 @@ class _Analysis:
         e2 = control.g2_errors(r2x, r2y, r1x, r1y, target)
         errors = np.column_stack([e_ax, e_ay, e1[0], e1[1], e2[0], e2[1]])
         d12 = np.hypot(g2[:, 0] - g1[:, 0], g2[:, 1] - g1[:, 1])
-        settled = np.all(np.abs(errors) < self.eps, axis=1)   # NaN: not settled
+        settled = within(errors, self.eps)   # NaN: not settled
         self.settle["all"].add(t, errors)
         self.settle["g1"].add(t, errors[:, 2:4])
         self.settle["g2"].add(t, errors[:, 4:6])

@@ -18,6 +18,8 @@ from typing import Dict, Iterator, List, Tuple
 
 import numpy as np
 
+from airground_formation.settling import SettledStretch
+
 MSG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..",
                                         "msg"))
 CUSTOM_TYPES = ("AttitudeCommand", "FormationError", "LinkStatus", "MocapStatus", "ObstacleArray",
@@ -101,17 +103,14 @@ def running_settling(times: np.ndarray, errors: np.ndarray, eps: float) -> Tuple
     t_bar[k]: start of the settled stretch that sample k belongs to, from times[0]
     (NaN while not settled); held_for[k]: how long it has lasted at sample k.
     """
-    settled = np.all(np.abs(errors) < eps, axis=1)
+    stretch = SettledStretch(eps)
     t_bar = np.full(len(times), np.nan)
     held = np.zeros(len(times))
-    since = None
-    for k, ok in enumerate(settled):
-        if ok:
-            since = times[k] if since is None else since
+    for k in range(len(times)):
+        since = stretch.update(times[k], errors[k])
+        if since is not None:
             t_bar[k] = since - times[0]
             held[k] = times[k] - since
-        else:
-            since = None
     return t_bar, held
 
 

@@ -5,6 +5,13 @@ from typing import Optional, Sequence
 import numpy as np
 
 
+def within(errors, eps: float):
+    """The inequality of (33) at each sample: every |error| < eps (NaN: not within).
+
+    ``errors``: ``[..., m]``; returns a boolean array of shape ``[...]``."""
+    return np.all(np.abs(np.asarray(errors, dtype=float)) < eps, axis=-1)
+
+
 def settling_index(errors, eps: float):
     """Index of the first sample after which every |error| stays below eps.
 
@@ -20,8 +27,7 @@ def settling_index(errors, eps: float):
     n = errors.shape[-2]
     if n == 0:
         raise ValueError("errors has no samples")
-    ok = np.abs(errors) < eps  # NaN compares False: not settled
-    bad = ~np.all(ok, axis=-1)  # [..., N]
+    bad = ~within(errors, eps)  # [..., N]; NaN compares False: not settled
     # last bad sample: index from the end of the first True in the reversed array
     rev = bad[..., ::-1]
     any_bad = np.any(bad, axis=-1)
@@ -46,3 +52,41 @@ def settling_time(times: Sequence[float], errors, eps: float, columns=None) -> O
         errors = errors[:, list(columns)]
     k = int(settling_index(errors, eps))
     return None if k < 0 else float(times[k])
+
+
+class SettledStretch:
+    """t-bar as it evolves: the start of the current stretch of settled samples (33),
+    fed one sample (:meth:`update`) or a batch (:meth:`add`) at a time, in time order.
+
+    ``since`` is None while the newest sample is not settled. The formation monitor, the
+    simulated bags' FormationError fields and the streaming bag analysis all use it.
+    """
+
+    def __init__(self, eps: float) -> None:
+        self.eps = eps
+        self.since = None  # type: Optional[float]
+        self._waiting = True  # the next settled sample starts a stretch
+
+    def update(self, t: float, errors) -> Optional[float]:
+        """One sample at time ``t``; returns ``since``."""
+        if bool(within(errors, self.eps)):
+            if self._waiting:
+                self.since, self._waiting = float(t), False
+        else:
+            self.interrupt()
+        return self.since
+
+    def add(self, times, errors) -> Optional[float]:
+        """A batch ``[N]`` times, ``[N, m]`` errors, through :func:`settling_index`."""
+        if not len(times):
+            return self.since
+        k = int(settling_index(errors, self.eps))
+        if k < 0:                      # the batch ends unsettled
+            self.interrupt()
+        elif k > 0 or self._waiting:   # a stretch starts inside the batch (or at its start)
+            self.since, self._waiting = float(times[k]), False
+        return self.since
+
+    def interrupt(self) -> None:
+        """End the current stretch (an unsettled sample, or no sample at all)."""
+        self.since, self._waiting = None, True

@@ -16,6 +16,7 @@ import numpy as np
 from airground_formation import control, models
 from airground_formation.control import FormationTarget, GroundLimits
 from airground_formation.gains import ControllerGains
+from airground_formation.settling import SettledStretch
 
 
 def yaw_from_quaternion(qx: float, qy: float, qz: float, qw: float) -> float:
@@ -310,7 +311,7 @@ class FormationMonitorCore:
         self.bodies = {name: TrackedBody(pose_limits.for_body(name), track_velocity=False)
                        for name in ("drone", "g1", "g2")}
         self.start = None  # type: Optional[float]
-        self.settled_since = None  # type: Optional[float]
+        self.stretch = SettledStretch(epsilon)
         self.collisions = 0
         self._in_collision = False
 
@@ -323,8 +324,12 @@ class FormationMonitorCore:
             self.start = now
 
     def sample(self, now: float) -> Optional[FormationSample]:
-        """The formation at ``now``; None until every body has a pose, or when one is stale."""
+        """The formation at ``now``; None until every body has a pose, or when one is stale.
+
+        A stale pose also ends the settled stretch: the formation is not known to hold
+        while a pose is missing, so t-bar restarts once the poses are back."""
         if any(b.stale(now) for b in self.bodies.values()):
+            self.stretch.interrupt()
             return None
         a, g1, g2 = (self.bodies[n].last for n in ("drone", "g1", "g2"))
         if self.start is None:
@@ -340,15 +345,10 @@ class FormationMonitorCore:
         if collision and not self._in_collision:
             self.collisions += 1
         self._in_collision = collision
-        if all(abs(e) < self.epsilon for e in errors):
-            if self.settled_since is None:
-                self.settled_since = now
-        else:
-            self.settled_since = None
-        if self.settled_since is None:
+        since = self.stretch.update(now, errors)
+        if since is None:
             return FormationSample(now, errors, d12, collision, None, 0.0)
-        return FormationSample(now, errors, d12, collision, self.settled_since - self.start,
-                               now - self.settled_since)
+        return FormationSample(now, errors, d12, collision, since - self.start, now - since)
 
 
 class ObstacleDistances(NamedTuple):

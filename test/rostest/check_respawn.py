@@ -53,8 +53,8 @@ class RespawnTest(unittest.TestCase):
             still = log.still_since(robot, killed, last_old + 0.3 if first_new - last_old > 0.6
                                     else first_new)
             g2 = {round(t, 3): (x, y) for t, x, y in log.poses["g2"]}
-            d12 = min(math.hypot(x - g2[round(t, 3)][0], y - g2[round(t, 3)][1])
-                      for t, x, y in log.poses["g1"] if round(t, 3) in g2), default=-1.0)
+            d12 = min((math.hypot(x - g2[round(t, 3)][0], y - g2[round(t, 3)][1])
+                       for t, x, y in log.poses["g1"] if round(t, 3) in g2), default=-1.0)
             held = log.held_after(killed + 1.0, hold)
         rospy.loginfo("check_respawn %s (pid %s -> %s): killed at %.2f s, last command %.2f s, "
                       "%s still from %s, first command of the new node %.2f s (%.2f s "

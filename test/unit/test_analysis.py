@@ -238,8 +238,8 @@ def test_cli_json_csv_and_several_bags(sim_bag, root, tmp_path):
 
 
 def test_streaming_accumulators_equal_the_whole_series():
-    from airground_formation.analysis import StreamIntervals, StreamSettling, intervals
-    from airground_formation.settling import settling_time
+    from airground_formation.analysis import StreamIntervals, intervals
+    from airground_formation.settling import SettledStretch, settling_time
     rng = np.random.default_rng(11)
     for trial in range(300):
         n = int(rng.integers(1, 60))
@@ -247,10 +247,13 @@ def test_streaming_accumulators_equal_the_whole_series():
         errors = rng.choice([0.0, 0.05, 0.2], size=(n, 2), p=[0.6, 0.2, 0.2])
         cuts = np.sort(rng.choice(np.arange(1, n), size=min(n - 1, int(rng.integers(0, 5))),
                                   replace=False)) if n > 1 else []
-        settle, spans = StreamSettling(0.1), StreamIntervals()
+        settle, spans, single = SettledStretch(0.1), StreamIntervals(), SettledStretch(0.1)
         mask = np.any(np.abs(errors) >= 0.1, axis=1)
         for part in np.split(np.arange(n), cuts):
             settle.add(t[part], errors[part])
             spans.add(t[part], mask[part])
+        for k in range(n):
+            single.update(t[k], errors[k])
         assert settle.since == settling_time(t, errors, 0.1), trial
+        assert single.since == settle.since, trial
         assert spans.finish() == intervals(t, mask), trial

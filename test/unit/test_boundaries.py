@@ -336,6 +336,7 @@ def test_clients_beyond_max_clients_are_refused_without_harm():
         assert driver.robot.watchdog_stops == 0
         assert server.counters.links_opened == MAX_CLIENTS
         assert server.counters.links_closed == 0
+        assert server.counters.links_refused == 3
         # a freed slot is available again
         others.pop().close()
         _wait_for(lambda: len(server.links) == MAX_CLIENTS - 1, 5.0, "the closed link to go",
@@ -350,26 +351,6 @@ def test_clients_beyond_max_clients_are_refused_without_harm():
             sock.close()
         driver.link.close()
         _shutdown(server, thread)
-
-
-def test_refused_clients_are_counted():
-    world = _world()
-    server, thread = _serve(world)
-    driver = _Driver(world, "g1", server.port)
-    others, extra = [], []
-    try:
-        _wait_for(lambda: driver.link.connected, 5.0, "G1's link", driver.step)
-        others = _fill_to_max_clients(server, driver)
-        for _ in range(2):
-            sock = _client(server.port)
-            extra.append(sock)
-            assert _closed_by_peer(sock, 1.0)
-    finally:
-        for sock in others + extra:
-            sock.close()
-        driver.link.close()
-        _shutdown(server, thread)
-    assert getattr(server.counters, "links_refused", None) == 2
 
 
 def test_ten_megabytes_of_garbage_on_a_link_keep_its_buffer_bounded():

@@ -24,10 +24,22 @@ def _python_files(root):
     for path in glob.glob(os.path.join(root, "nodes", "*")):
         if os.path.isfile(path) and not path.endswith(".md"):
             files.append(path)
+    # the rostest nodes run under the ROS distribution's Python (3.8 on Noetic)
+    files += glob.glob(os.path.join(root, "test", "rostest", "*.py"))
     return sorted(files)
 
 
-def test_src_and_nodes_need_no_python_newer_than_3_8(root):
+def test_every_test_file_compiles(root):
+    """A syntax error in a rostest node only shows as "did not generate test results"
+    deep in a rostest run: catch it here, by name."""
+    files = glob.glob(os.path.join(root, "test", "**", "*.py"), recursive=True)
+    assert len(files) >= 20
+    for path in files:
+        with open(path, encoding="utf-8") as handle:
+            compile(handle.read(), path, "exec")
+
+
+def test_src_nodes_and_rostest_nodes_need_no_python_newer_than_3_8(root):
     files = _python_files(root)
     assert len(files) >= 5
     proc = subprocess.run(_vermin() + files, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
