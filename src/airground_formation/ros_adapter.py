@@ -497,7 +497,9 @@ def run_formation_monitor() -> None:
         _fatal("formation_monitor", exc)
     epsilon = _number("epsilon", scenario.epsilon, positive=True)
     core = FormationMonitorCore(scenario.target, gains.model.r, epsilon,
-                                d_safe=_number("d_safe", 0.13, positive=True), pose_limits=_pose_limits())
+                                d_safe=_number("d_safe", 0.13, positive=True),
+                                pose_limits=_pose_limits(),
+                                max_gap=_number("max_gap", 0.5, positive=True))
     lock = threading.Lock()
     for body in ("drone", "g1", "g2"):
         rospy.Subscriber(POSE_TOPIC.format(body), PoseStamped,

@@ -303,8 +303,10 @@ class FormationMonitorCore:
     """The six errors of (33), the G1-G2 distance, collisions and t-bar as it evolves."""
 
     def __init__(self, target: FormationTarget, r: float, epsilon: float, d_safe: float = 0.13,
-                 pose_limits: PoseLimits = PoseLimits()) -> None:
+                 pose_limits: PoseLimits = PoseLimits(), max_gap: float = 0.5) -> None:
         self.target = target
+        self.max_gap = max_gap
+        self._stale_since = None  # type: Optional[float]
         self.r = r
         self.epsilon = epsilon
         self.collision_distance = 2.0 * d_safe
@@ -326,11 +328,16 @@ class FormationMonitorCore:
     def sample(self, now: float) -> Optional[FormationSample]:
         """The formation at ``now``; None until every body has a pose, or when one is stale.
 
-        A stale pose also ends the settled stretch: the formation is not known to hold
-        while a pose is missing, so t-bar restarts once the poses are back."""
+        Poses missing for longer than ``max_gap`` s also end the settled stretch: the
+        formation is not known to hold meanwhile, so t-bar restarts once the poses are back.
+        A shorter gap (a late datagram, a busy machine) leaves it alone."""
         if any(b.stale(now) for b in self.bodies.values()):
-            self.stretch.interrupt()
+            if self._stale_since is None:
+                self._stale_since = now
+            if now - self._stale_since > self.max_gap:
+                self.stretch.interrupt()
             return None
+        self._stale_since = None
         a, g1, g2 = (self.bodies[n].last for n in ("drone", "g1", "g2"))
         if self.start is None:
             self.start = now

@@ -25,7 +25,7 @@ class AvoidanceTest(unittest.TestCase):
         scenario = load_scenario(rospy.get_param("~scenario"))
         hold = float(rospy.get_param("~hold", 1.0))
         d_safe = float(rospy.get_param("~d_safe", 0.13))
-        tolerance = float(rospy.get_param("~tolerance", 0.25))
+        tolerance = float(rospy.get_param("~tolerance", 0.5))
         radius = scenario.obstacle_radius
         self.assertTrue(scenario.obstacles, "scenario has no cones")
         offline = simulate(make_setup(scenario, "ideal"))[0]

@@ -129,6 +129,14 @@ def test_monitor_running_t_bar(setup):
     assert s.t_bar == pytest.approx(0.5) and s.held_for == pytest.approx(0.5)
     assert max(abs(e) for e in s.errors[2:]) < 1e-12
     assert feed(1.5, 0.2).t_bar is None and feed(2.0, 0.0).t_bar == pytest.approx(2.0)
+    assert feed(2.5, 0.0).held_for == pytest.approx(0.5)
+    # poses missing: a short gap (0.3 s beyond staleness) keeps the stretch, a long one ends it
+    assert mon.sample(2.7) is None and mon.sample(2.9) is None
+    assert feed(2.95, 0.0).t_bar == pytest.approx(2.0)
+    for t in (3.1, 3.4, 3.7, 4.0):
+        assert mon.sample(t) is None
+    s = feed(4.1, 0.0)
+    assert s.t_bar == pytest.approx(4.1) and s.held_for == 0.0
 
 
 def _serve(world, duration):
