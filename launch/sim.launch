@@ -69,9 +69,11 @@
     </node>
   </group>
 
-  <node if="$(arg jammer_script)" name="jammer_script" pkg="airground_formation" type="jammer_script">
-    <param name="scenario" value="$(arg scenario)"/>
-  </node>
+  <group if="$(arg jammer)">
+    <node if="$(arg jammer_script)" name="jammer_script" pkg="airground_formation" type="jammer_script">
+      <param name="scenario" value="$(arg scenario)"/>
+    </node>
+  </group>
 
   <node name="tcp_bridge" pkg="airground_formation" type="tcp_bridge">
     <param name="host" value="127.0.0.1"/>

@@ -9,4 +9,5 @@ uint32 rejected_out_of_arena    # outside arena_min .. arena_max
 uint32 rejected_jump            # faster than max_speed since the last accepted pose
 uint32 rejected_bad_quaternion  # orientation not a unit quaternion
 uint32 rejected_old             # stamp not newer than the last accepted pose
+uint32 rejected_bad_stamp       # stamp negative or beyond what a ROS time holds
 uint32 datagrams_rejected       # all bodies: datagrams that failed the protocol checks

@@ -11,14 +11,14 @@ Schema (the ``jammer.path`` key of a scenario file)::
         - {at: 45.0, approach: g1, distance: 0.45}
         - {at: 57.0, goal: [2.0, -1.5]}
 
-``at`` is in seconds from the start of the run (the node's first complete set of poses);
+``at`` is in seconds from the start of the run (the first drone command, the monitor's t = 0);
 a leg lasts until the next leg's ``at``; before the first leg and after the last goal is
 reached the jammer stands still. The node ``jammer_script`` feeds poses in and publishes
 the (v, omega) of :meth:`JammerScript.command` on /jammer/cmd_vel, like a teleop node.
 
-The law is the one the ground robots use: the point R ahead of the centre (2) is moved
-with a saturated proportional velocity u = k (p* - p), turned into (v, omega) by the
-inverse feedback linearisation and the limits of Section 4
+The law is that of the ground robots, with its own R (``JammerLimits.r``): the point R
+ahead of the centre (2) is moved with a saturated proportional velocity u = k (p* - p),
+turned into (v, omega) by the inverse feedback linearisation and the limits of Section 4
 (:func:`~airground_formation.models.unicycle_command`).
 """
 

@@ -89,6 +89,11 @@ class RobotLink:
     def __init__(self, body: str, host: str, port: int, min_backoff: float = 0.1,
                  max_backoff: float = 2.0, stable_after: float = 1.0,
                  clock: Callable[[], float] = time.monotonic) -> None:
+        if isinstance(port, bool) or not isinstance(port, int) or not 0 < port <= 65535:
+            raise ValueError("port must be 1..65535, got {!r}".format(port))
+        if not 0 < min_backoff <= max_backoff:
+            raise ValueError("need 0 < min_backoff <= max_backoff, got {!r} and {!r}".format(
+                min_backoff, max_backoff))
         self.body = body
         self.addr = (host, port)
         self.min_backoff = min_backoff
@@ -139,8 +144,8 @@ class RobotLink:
             sock.setblocking(False)
             try:
                 err = sock.connect_ex(self.addr)
-            except OSError as exc:  # a host name that does not resolve (yet): retry later
-                err = exc.errno if exc.errno is not None else errno.EHOSTUNREACH
+            except (OSError, OverflowError) as exc:  # a name that does not resolve (yet)
+                err = getattr(exc, "errno", None) or errno.EHOSTUNREACH
                 self.counters.lookup_failures += 1
             if err not in (0, errno.EINPROGRESS, errno.EWOULDBLOCK, errno.EALREADY):
                 self._failed(sock)

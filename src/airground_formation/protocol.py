@@ -321,10 +321,14 @@ def encode_clock(seq: int, t: float) -> bytes:
     return encode(FrameType.CLOCK, seq, _F1.pack(t))
 
 
+#: The largest time a ROS 1 stamp can hold (uint32 seconds).
+MAX_STAMP = 4294967295.0
+
+
 def decode_clock(frame: Frame) -> float:
     (t,) = _unpack_fixed(frame, _F1, "CLOCK")
-    if t < 0:
-        raise BadPayload("CLOCK: negative time {!r}".format(t))
+    if not 0 <= t < MAX_STAMP:  # NaN and inf fail too (checked when unpacked)
+        raise BadPayload("CLOCK: time {!r} outside [0, {:.0f})".format(t, MAX_STAMP))
     return t
 
 

@@ -24,9 +24,9 @@ from airground_formation.plotting import desired_points
 from airground_formation.scenario import load_scenario
 from airground_formation.errors import ConfigError
 from airground_formation.validation import (finite_float, finite_vector, nonnegative_int,
-                                             port_number)
+                                             peer_address, port_number)
 from airground_formation.station import (DroneControllerCore, FormationMonitorCore,
-                                         GroundControllerCore, PoseLimits, StampMapper,
+                                         GroundControllerCore, PoseLimits, RelayCore,
                                          TrackedBody, obstacle_distances)
 from airground_formation.control import GroundLimits
 
@@ -154,9 +154,6 @@ def run_mocap_relay() -> None:
     publish_twist = bool(_param("publish_twist", False))
     # As vrpn_client_ros's update_frequency: publish each body at most this often (Hz).
     frequency = _number("update_frequency", 120.0, positive=True)
-    if not frequency > 0:
-        _fatal("mocap_relay", ValueError("~update_frequency must be positive"))
-    last_published = {}
     frame_id = _param("frame_id", "world")
     limits = _pose_limits()
     try:
@@ -165,8 +162,8 @@ def run_mocap_relay() -> None:
         _fatal("cannot bind udp {}:{}".format(host, port), exc)
     clock_pub = rospy.Publisher("/clock", Clock, queue_size=10) if publish_clock else None
     bodies = _bodies(["drone", "g1", "g2", "jammer"])
-    tracks = {b: TrackedBody(limits.for_body(b)) for b in bodies}
-    mappers = {b: StampMapper() for b in bodies}
+    core = RelayCore(bodies, limits, frequency, use_sender_stamp)
+    tracks = core.tracks
     pose_pubs = {b: rospy.Publisher(POSE_TOPIC.format(b), PoseStamped, queue_size=1)
                  for b in bodies}
     twist_pubs = {b: rospy.Publisher("/vrpn_client_node/{}/twist".format(b), TwistStamped,
@@ -175,46 +172,47 @@ def run_mocap_relay() -> None:
                                      queue_size=1, latch=True) for b in bodies}
     status_pubs = {b: rospy.Publisher("/mocap_relay/{}/status".format(b), MocapStatus,
                                       queue_size=1, latch=True) for b in bodies}
-    unknown = set()
     rospy.loginfo("mocap_relay: udp %s:%d, clock %s", host, receiver.port, publish_clock)
     last_report = 0.0
     reported = {}  # what has been logged of the rejections (logged when they grow)
-    while not rospy.is_shutdown():
-        for item in receiver.receive(0.05):
-            if isinstance(item, float):
-                if clock_pub is not None:
-                    clock_pub.publish(Clock(clock=rospy.Time.from_sec(item)))
-                continue
-            name = item.name
-            if name not in tracks:
-                if name not in unknown and len(unknown) < 64:
-                    unknown.add(name)
-                    rospy.logwarn("mocap_relay: ignoring body %r (not in ~bodies)", name)
-                continue
-            stamp = item.stamp if use_sender_stamp else mappers[name].local(item.stamp,
-                                                                              rospy.get_time())
-            sample = tracks[name].update(stamp, item.x, item.y, item.z, item.qx, item.qy,
-                                         item.qz, item.qw)
-            if sample is None:
-                continue
-            slot = math.floor(stamp * frequency)
-            if slot == last_published.get(name):
-                continue  # one pose per 1/update_frequency slot
-            last_published[name] = slot
-            msg = PoseStamped()
-            msg.header.stamp = rospy.Time.from_sec(stamp)
-            msg.header.frame_id = frame_id
-            msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = item.x, item.y, item.z
-            o = msg.pose.orientation
-            o.x, o.y, o.z, o.w = item.qx, item.qy, item.qz, item.qw
-            pose_pubs[name].publish(msg)
-            if not publish_twist:
-                continue
-            vx, vy = tracks[name].velocity.velocity()
+    publish_errors = [0]
+
+    def publish(item):
+        if isinstance(item, float):
+            if clock_pub is not None:
+                clock_pub.publish(Clock(clock=rospy.Time.from_sec(item)))
+            return
+        sample = core.pose(item, rospy.get_time())
+        if sample is None:
+            return
+        msg = PoseStamped()
+        msg.header.stamp = rospy.Time.from_sec(sample.stamp)
+        msg.header.frame_id = frame_id
+        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = item.x, item.y, item.z
+        o = msg.pose.orientation
+        o.x, o.y, o.z, o.w = item.qx, item.qy, item.qz, item.qw
+        pose_pubs[item.name].publish(msg)
+        if publish_twist:
+            vx, vy = tracks[item.name].velocity.velocity()
             tw = TwistStamped()
             tw.header = msg.header
             tw.twist.linear.x, tw.twist.linear.y = vx, vy
-            twist_pubs[name].publish(tw)
+            twist_pubs[item.name].publish(tw)
+
+    while not rospy.is_shutdown():
+        for item in receiver.receive(0.05):
+            try:
+                publish(item)
+            except (TypeError, OverflowError, rospy.ROSSerializationException) as exc:
+                # a value ROS cannot carry (the filters should have refused it): count it,
+                # say it, carry on; a bug elsewhere still ends the node
+                publish_errors[0] += 1
+                rospy.logerr_throttle(5.0, "mocap_relay: could not publish %r: %s (%d so far)",
+                                      item, exc, publish_errors[0])
+        if core.unknown_count > reported.get("<unknown>", 0):
+            reported["<unknown>"] = core.unknown_count
+            rospy.logwarn_throttle(5.0, "mocap_relay: ignoring bodies not in ~bodies: %s",
+                                   ", ".join(sorted(core.unknown)))
         now = rospy.get_time()
         if now - last_report >= 0.5 or now < last_report:
             last_report = now
@@ -228,15 +226,16 @@ def run_mocap_relay() -> None:
                                      rejected_jump=rej.jump,
                                      rejected_bad_quaternion=rej.bad_quaternion,
                                      rejected_old=rej.old,
+                                     rejected_bad_stamp=rej.bad_stamp,
                                      datagrams_rejected=receiver.counters.rejected)
                 status.header.stamp = rospy.Time.from_sec(now)
                 status_pubs[name].publish(status)
                 if rej.total > reported.get(name, 0):
                     reported[name] = rej.total
                     rospy.logwarn("mocap_relay: %s: %d poses rejected so far (non-finite %d, "
-                                  "arena %d, jump %d, quaternion %d, old %d)", name, rej.total,
-                                  rej.non_finite, rej.out_of_arena, rej.jump,
-                                  rej.bad_quaternion, rej.old)
+                                  "arena %d, jump %d, quaternion %d, old %d, bad stamp %d)", name,
+                                  rej.total, rej.non_finite, rej.out_of_arena, rej.jump,
+                                  rej.bad_quaternion, rej.old, rej.bad_stamp)
             if receiver.counters.rejected > reported.get("<datagrams>", 0):
                 reported["<datagrams>"] = receiver.counters.rejected
                 rospy.logwarn("mocap_relay: %d bad datagrams so far (last: %s)",
@@ -340,19 +339,24 @@ def run_tcp_bridge() -> None:
     host, port = _param("host", "127.0.0.1"), _port("port", 7410)
     bodies = _bodies(["drone", "g1", "g2"])
     # ~peers: {body: "host:port"} for robots on their own hosts (a lab); else host:port.
-    peers = dict(_param("peers", {}) or {})
+    peers = _param("peers", {}) or {}
+    if not isinstance(peers, dict):
+        _fatal(rospy.get_name(), ConfigError("~peers", "must be a mapping body: host:port, got "
+                                             "{!r}".format(peers)))
     addresses = {}
     for body in bodies:
-        text = str(peers.get(body, "{}:{}".format(host, port)))
-        peer_host, _, peer_port = text.rpartition(":")
         try:
-            addresses[body] = (peer_host or host, int(peer_port))
-        except ValueError:
-            _fatal("tcp_bridge", ValueError("~peers/{}: expected host:port, got {!r}".format(
-                body, text)))
-    links = {b: RobotLink(b, addresses[b][0], addresses[b][1],
-                          min_backoff=_number("min_backoff", 0.1, positive=True),
-                          max_backoff=_number("max_backoff", 2.0, positive=True)) for b in bodies}
+            addresses[body] = peer_address(peers.get(body, "{}:{}".format(host, port)),
+                                           "~peers/" + body, host)
+        except ConfigError as exc:
+            _fatal(rospy.get_name(), exc)
+    backoff = (_number("min_backoff", 0.1, positive=True),
+               _number("max_backoff", 2.0, positive=True))
+    try:
+        links = {b: RobotLink(b, addresses[b][0], addresses[b][1], min_backoff=backoff[0],
+                              max_backoff=backoff[1]) for b in bodies}
+    except ValueError as exc:
+        _fatal(rospy.get_name(), ConfigError("~min_backoff/~max_backoff", str(exc)))
     locks = {b: threading.Lock() for b in bodies}
 
     def twist_callback(body):
@@ -406,7 +410,12 @@ def run_tcp_bridge() -> None:
 
     _timer(0.05, poll)
     _timer(0.5, status)
-    rospy.on_shutdown(lambda: [link.close() for link in links.values()])
+    def close_links():
+        for body, link in links.items():
+            with locks[body]:  # not while a poll is opening a socket
+                link.close()
+
+    rospy.on_shutdown(close_links)
     rospy.spin()
 
 
@@ -673,8 +682,9 @@ def run_teleop_joy() -> None:
 
 def run_jammer_script() -> None:
     """The scenario's scripted jammer (``jammer.path``, :mod:`jammer`) on /jammer/cmd_vel
-    at ~rate Hz, from the mocap poses; time 0 is the first fresh jammer pose. Zero while
-    the jammer's pose is stale, outside the legs, and once the last goal is reached."""
+    at ~rate Hz, from the mocap poses. Time 0 is the start of the run as the formation
+    monitor counts it: the first drone command. Zero before it, while the jammer's pose
+    is stale, outside the legs, and once the last goal is reached."""
     rospy.init_node("jammer_script")
     try:
         scenario = load_scenario(_param("scenario", "jammer"))
@@ -697,17 +707,23 @@ def run_jammer_script() -> None:
     pub = rospy.Publisher(_param("topic", "/jammer/cmd_vel"), Twist, queue_size=1)
     state = {"t0": None, "leg": None}
 
+    def on_drone_command(_msg):
+        with lock:
+            if state["t0"] is None:
+                state["t0"] = rospy.get_time()
+
+    rospy.Subscriber("/drone/cmd_attitude", AttitudeCommand, on_drone_command, queue_size=1)
+
     def tick(_event):
         now = rospy.get_time()
         with lock:
             fresh = {b: t.last for b, t in tracks.items() if not t.stale(now)}
+            t0 = state["t0"]
         cmd = Twist()
         if "jammer" not in fresh:
             rospy.logwarn_throttle(2.0, "jammer_script: jammer pose stale, standing still")
-        else:
-            if state["t0"] is None:
-                state["t0"] = now
-            t = now - state["t0"]
+        elif t0 is not None:
+            t = now - t0
             leg = script.leg(t)
             if leg is not state["leg"]:
                 state["leg"] = leg

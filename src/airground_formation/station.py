@@ -16,6 +16,7 @@ import numpy as np
 from airground_formation import control, models
 from airground_formation.control import FormationTarget, GroundLimits
 from airground_formation.gains import ControllerGains
+from airground_formation.protocol import MAX_STAMP
 from airground_formation.settling import SettledStretch
 
 
@@ -41,24 +42,36 @@ class StampMapper:
     values (or at once when a datagram arrives "before" it was sent).
     """
 
-    def __init__(self, reset_after: float = 5.0) -> None:
+    def __init__(self, reset_after: float = 5.0, jump: float = 0.5) -> None:
         self.offset = None  # type: Optional[float]
         self.reset_after = reset_after
+        self.jump = jump
         self._since = None  # type: Optional[float]
+        self._candidate = None  # type: Optional[float]
 
     def local(self, sender_stamp: float, receipt: float) -> float:
         """The local stamp; a non-finite sender stamp is returned as NaN (the pose filter
-        rejects it) and never moves the offset."""
+        rejects it) and never moves the offset. A drop of the offset by more than
+        ``jump`` s (a sender clock that leapt ahead) is taken only when the next datagram
+        confirms it, so that one wild stamp cannot shift every later pose."""
         delay = receipt - sender_stamp
         if not math.isfinite(delay):
             return math.nan
-        if self.offset is None or delay < self.offset:
+        if self.offset is None:
             self.offset, self._since = delay, receipt
-        elif delay > self.offset + 0.5:
+        elif delay < self.offset - self.jump:
+            if self._candidate is not None and abs(delay - self._candidate) <= self.jump:
+                self.offset, self._since, self._candidate = delay, receipt, None
+            else:
+                self._candidate = delay
+                return receipt  # stamped on receipt; the offset stays
+        elif delay < self.offset:
+            self.offset, self._since, self._candidate = delay, receipt, None
+        elif delay > self.offset + self.jump:
             if self._since is not None and receipt - self._since > self.reset_after:
                 self.offset, self._since = delay, receipt
         else:
-            self._since = receipt
+            self._since, self._candidate = receipt, None
         return sender_stamp + self.offset
 
 
@@ -102,10 +115,11 @@ class PoseLimits:
     body_max_speed: Tuple[Tuple[str, float], ...] = (("drone", 3.0),)
     stale_timeout: float = 0.1  # s without a valid pose: the body is stale
     restart_jump: float = 1.0   # s: a stamp this much older than the last means a restart
+    max_future: float = 1.0     # s: a pose stamped this far ahead of the clock is not fresh
 
 
     def __post_init__(self) -> None:
-        for name in ("max_speed", "stale_timeout", "restart_jump"):
+        for name in ("max_speed", "stale_timeout", "restart_jump", "max_future"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError("{} must be positive, got {!r}".format(name, value))
@@ -122,7 +136,7 @@ class PoseLimits:
         """These limits with ``max_speed`` set to ``name``'s speed limit."""
         speed = dict(self.body_max_speed).get(name, self.max_speed)
         return PoseLimits(self.arena_min, self.arena_max, speed, self.body_max_speed,
-                          self.stale_timeout, self.restart_jump)
+                          self.stale_timeout, self.restart_jump, self.max_future)
 
 
 @dataclass
@@ -132,10 +146,12 @@ class RejectCounters:
     jump: int = 0
     bad_quaternion: int = 0
     old: int = 0
+    bad_stamp: int = 0      # negative, or beyond what a ROS stamp holds
 
     @property
     def total(self) -> int:
-        return self.non_finite + self.out_of_arena + self.jump + self.bad_quaternion + self.old
+        return (self.non_finite + self.out_of_arena + self.jump + self.bad_quaternion + self.old
+                + self.bad_stamp)
 
 
 class PoseFilter:
@@ -153,6 +169,9 @@ class PoseFilter:
         if not all(math.isfinite(v) for v in values):
             self.rejected.non_finite += 1
             return None
+        if not 0.0 <= stamp < MAX_STAMP:
+            self.rejected.bad_stamp += 1
+            return None
         lo, hi = self.limits.arena_min, self.limits.arena_max
         if not (lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] and lo[2] <= z <= hi[2]):
             self.rejected.out_of_arena += 1
@@ -169,8 +188,9 @@ class PoseFilter:
             if dt <= 0.0:
                 self.rejected.old += 1
                 return None
-            gap = max(dt, 1e-3)
-            if math.hypot(x - last.x, y - last.y) / gap > self.limits.max_speed and dt < 1.0:
+            # the speed the pose implies since the last accepted one, however long ago:
+            # a body lost for a while may be found where it could have driven meanwhile
+            if math.hypot(x - last.x, y - last.y) / max(dt, 1e-3) > self.limits.max_speed:
                 self.rejected.jump += 1
                 return None
         sample = Sample(stamp, x, y, z, yaw_from_quaternion(qx, qy, qz, qw))
@@ -202,8 +222,11 @@ class TrackedBody:
         return self.filter.last
 
     def stale(self, now: float) -> bool:
+        """No pose, a pose older than stale_timeout, or one stamped more than max_future
+        ahead of ``now`` (a sender clock that jumped: not a fresh pose)."""
         last = self.filter.last
-        return last is None or now - last.stamp > self.limits.stale_timeout
+        return (last is None or now - last.stamp > self.limits.stale_timeout
+                or last.stamp - now > self.limits.max_future)
 
 
 class DroneControllerCore:
@@ -377,3 +400,44 @@ def obstacle_distances(robots: Sequence[Tuple[str, float, float]],
     clearance = min((d - o[2] - d_safe for row in table for d, o in zip(row, obstacles)),
                     default=math.inf)
     return ObstacleDistances(tuple(name for name, _, _ in robots), table, clearance)
+
+
+class RelayCore:
+    """What the mocap relay does with each received item, without ROS: a pose of a known
+    body is re-stamped (the sender's stamp, or moved onto the local clock), filtered
+    (:class:`PoseFilter`), thinned to one per 1/update_frequency slot and returned for
+    publishing; anything else is counted and dropped. Never raises on data."""
+
+    def __init__(self, bodies: Sequence[str], limits: PoseLimits, frequency: float,
+                 use_sender_stamp: bool = True) -> None:
+        if not (math.isfinite(frequency) and frequency > 0):
+            raise ValueError("update_frequency must be positive, got {!r}".format(frequency))
+        self.tracks = {b: TrackedBody(limits.for_body(b)) for b in bodies}
+        self.mappers = {b: StampMapper() for b in bodies}
+        self.frequency = frequency
+        self.use_sender_stamp = use_sender_stamp
+        self.unknown = set()  # type: set
+        self.unknown_count = 0
+        self.thinned = 0
+        self._slot = {}  # type: dict
+
+    def pose(self, pose, now: float) -> Optional[Sample]:
+        """The sample to publish (its stamp is the message's) for a protocol Pose received
+        at ``now``, or None."""
+        track = self.tracks.get(pose.name)
+        if track is None:
+            self.unknown_count += 1
+            if len(self.unknown) < 64:
+                self.unknown.add(pose.name)
+            return None
+        stamp = pose.stamp if self.use_sender_stamp else self.mappers[pose.name].local(
+            pose.stamp, now)
+        sample = track.update(stamp, pose.x, pose.y, pose.z, pose.qx, pose.qy, pose.qz, pose.qw)
+        if sample is None:
+            return None
+        slot = math.floor(sample.stamp * self.frequency)
+        if slot == self._slot.get(pose.name):
+            self.thinned += 1
+            return None  # one pose per 1/update_frequency slot
+        self._slot[pose.name] = slot
+        return sample

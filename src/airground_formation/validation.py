@@ -131,3 +131,17 @@ def nonnegative_int(value: Any, key: str, source: Optional[str] = None) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < 0:
         raise ConfigError(key, "must be an integer >= 0, got {!r}".format(value), source)
     return value
+
+
+def peer_address(value: Any, key: str, default_host: str, source: Optional[str] = None
+                 ) -> tuple:
+    """``"host:port"`` (or ``":port"`` for ``default_host``) as (host, port), port 1..65535."""
+    text = str(value)
+    host, sep, port = text.rpartition(":")
+    if not sep:
+        raise ConfigError(key, "expected host:port, got {!r}".format(text), source)
+    try:
+        number = int(port)
+    except ValueError:
+        raise ConfigError(key, "expected host:port, got {!r}".format(text), source) from None
+    return host or default_host, port_number(number, key, source)

@@ -20,6 +20,8 @@ CASES = [
     ("mocap_relay", "arena_max", "[1.0, 1.0]", "~arena_max: must be a list of 3 numbers"),
     ("mocap_relay", "stale_timeout", "0", "~stale_timeout: must be positive"),
     ("tcp_bridge", "max_backoff", "0", "~max_backoff: must be positive"),
+    ("tcp_bridge", "peers/g1", "127.0.0.1:99999", "~peers/g1: must be a port in 1..65535"),
+    ("tcp_bridge", "peers/g2", "robot-g2", "~peers/g2: expected host:port"),
     ("tcp_bridge", "bodies", "[drone, g7]", "~bodies: must be a non-empty list"),
     ("formation_monitor", "epsilon", "wide", "~epsilon: must be a number"),
     ("obstacles", "jammer_radius", "-0.1", "~jammer_radius: must be >= 0"),

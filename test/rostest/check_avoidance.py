@@ -17,6 +17,7 @@ from geometry_msgs.msg import PoseStamped
 from airground_formation.msg import FormationError, ObstacleDistances
 from airground_formation.scenario import load_scenario
 from airground_formation.simulation import make_setup, simulate
+from faultcheck import FleetLog
 
 
 class AvoidanceTest(unittest.TestCase):
@@ -43,9 +44,6 @@ class AvoidanceTest(unittest.TestCase):
                     for ox, oy in scenario.obstacles:
                         state["clearance"] = min(state["clearance"], math.hypot(
                             p.x - ox, p.y - oy) - radius - d_safe)
-                    if len(pos) == 2:
-                        state["d12"] = min(state["d12"], math.hypot(
-                            pos["g1"][0] - pos["g2"][0], pos["g1"][1] - pos["g2"][1]))
             return callback
 
         def on_error(msg):
@@ -65,20 +63,23 @@ class AvoidanceTest(unittest.TestCase):
         rospy.Subscriber("/formation/error", FormationError, on_error, queue_size=50)
         rospy.Subscriber("/formation/obstacle_distances", ObstacleDistances, on_distances,
                          queue_size=50)
+        log = FleetLog(("g1", "g2"))  # G1-G2 over poses of the same mocap sample
         deadline = time.monotonic() + float(rospy.get_param("~wall_timeout", 150.0))
         while time.monotonic() < deadline and not rospy.is_shutdown():
             with lock:
                 if state["held"] >= hold:
                     break
             time.sleep(0.05)
-        with lock:
+        with lock, log.lock:
             s = dict(state)
+            s["d12"] = log.min_distance("g1", "g2")[0]
         rospy.loginfo("check_avoidance %s: min cone clearance %.3f m (monitor %.3f), min d12 "
                       "%.3f m, live t_bar %s, offline %s", scenario.name, s["clearance"],
                       s["monitor"], s["d12"], s["t_bar"], offline.t_bar)
         self.assertGreater(s["poses"], 100, "no mocap poses")
         self.assertGreaterEqual(s["held"], hold, "formation not held for {} s".format(hold))
         self.assertGreater(s["clearance"], 0.0, "a centre came within d_Safe + radius of a cone")
+        self.assertTrue(math.isfinite(s["d12"]), "no G1 and G2 poses of the same sample")
         self.assertGreater(s["d12"], 2.0 * d_safe, "G1 and G2 came within 2 d_Safe")
         self.assertGreater(s["monitor_msgs"], 0, "no /formation/obstacle_distances")
         # the monitor samples at 1/dt, the poses here arrive at the relay's rate

@@ -1,8 +1,11 @@
 #!/usr/bin/env python3
-"""rostest node: the stub stops ~body's mocap datagrams in [~start, ~end). Each robot in
+"""rostest node: the stub stops ~body's mocap datagrams in each window of ~windows (one
+while the fleet moves, one after the formation is held). In each, every robot in
 ~affected stops within ~max_stop s of the pose going stale (last pose + stale_timeout):
-a ground robot commands zero velocity, the drone a level attitude; they stay stopped
-while the pose is missing, and the formation is reached again after the poses return."""
+a ground robot commands zero velocity, the drone a level attitude (AttitudeCommand
+stamps, taken by the controller; Twist receipt times here); they stay stopped while the
+pose is missing. The formation is reached after the first window, was held before the
+last, and is held again after it."""
 
 import sys
 import unittest
@@ -17,38 +20,47 @@ class DropoutTest(unittest.TestCase):
     def test_dropout_stops_and_recovers(self):
         rospy.init_node("check_dropout")
         body = rospy.get_param("~body")
-        start, end = float(rospy.get_param("~start")), float(rospy.get_param("~end"))
+        windows = [(float(a), float(b)) for a, b in rospy.get_param("~windows")]
         affected = list(rospy.get_param("~affected"))
         max_stop = float(rospy.get_param("~max_stop", 0.1))
         stale_timeout = float(rospy.get_param("~stale_timeout", 0.1))
         hold = float(rospy.get_param("~hold", 1.0))
+        last_end = windows[-1][1]
         log = FleetLog()
-        ok = log.wait_for(lambda f: f.held_after(end, hold) is not None,
+        ok = log.wait_for(lambda f: f.held_after(last_end + hold, hold) is not None,
                           float(rospy.get_param("~wall_timeout", 90.0)))
+        report = []
         with log.lock:
-            last = log.last_pose_before(body, end)
-            self.assertIsNotNone(last, "no pose of {} before the dropout".format(body))
-            self.assertLess(last, start + 0.05, "poses of {} kept coming".format(body))
-            stale_at = last + stale_timeout
-            report = []
-            for robot in affected:
-                before = log.commands(robot, start - 1.0, start)
-                self.assertTrue(any(a or b for _, a, b in before),
-                                "{} was not moving before the dropout".format(robot))
-                stopped = log.first_zero_command(robot, start)
-                self.assertIsNotNone(stopped, "{} never stopped".format(robot))
-                latency = stopped - stale_at
-                report.append("{} stopped {:.3f} s after the pose went stale".format(
-                    robot, latency))
-                self.assertLessEqual(latency, max_stop, report[-1])
-                # stopped until the poses return (0.1 s of slack for this node's clock)
-                during = log.commands(robot, stopped, end - 0.1)
-                self.assertTrue(during and all(a == 0.0 and b == 0.0 for _, a, b in during),
-                                "{} moved on a stale pose".format(robot))
-            again = log.held_after(end, hold)
-        rospy.loginfo("check_dropout %s [%.1f, %.1f): last pose %.3f; %s; formation held "
-                      "again at %s", body, start, end, last, "; ".join(report), again)
-        self.assertTrue(ok and again is not None, "formation not reached again")
+            for k, (start, end) in enumerate(windows):
+                last = log.last_pose_before(body, end)
+                self.assertIsNotNone(last, "no pose of {} before the dropout".format(body))
+                self.assertLess(last, start + 0.05, "poses of {} kept coming".format(body))
+                stale_at = last + stale_timeout
+                for robot in affected:
+                    before = log.commands(robot, start - 1.0, start)
+                    self.assertTrue(any(a or b for _, a, b in before),
+                                    "{} was not commanded before dropout {}".format(robot, k))
+                    stopped = log.first_zero_command(robot, start)
+                    self.assertIsNotNone(stopped, "{} never stopped".format(robot))
+                    latency = stopped - stale_at
+                    report.append("{} stopped {:.3f} s after the pose went stale in "
+                                  "[{}, {})".format(robot, latency, start, end))
+                    self.assertLessEqual(latency, max_stop, report[-1])
+                    # stopped until the poses return (0.1 s of slack for this node's clock)
+                    during = log.commands(robot, stopped, end - 0.1)
+                    self.assertTrue(during and all(a == 0.0 and b == 0.0 for _, a, b in during),
+                                    "{} moved on a stale pose".format(robot))
+            first = log.held_after(windows[0][1], hold)
+            before_last = [h for s, h, _ in log.errors if windows[-1][0] - 0.2 <= s
+                           < windows[-1][0]]
+            again = log.held_after(last_end + hold, hold)
+        rospy.loginfo("check_dropout %s %s: %s; formation held after the first at %s, held "
+                      "%s s just before the last, held again at %s", body, windows,
+                      "; ".join(report), first, max(before_last, default=None), again)
+        self.assertIsNotNone(first, "formation not reached after the first dropout")
+        self.assertTrue(before_last and max(before_last) >= hold,
+                        "the formation was not held before the last dropout")
+        self.assertTrue(ok and again is not None, "formation not held after the last dropout")
 
 
 if __name__ == "__main__":

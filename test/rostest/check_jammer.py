@@ -17,6 +17,7 @@ import rostest
 from geometry_msgs.msg import PoseStamped
 
 from airground_formation.msg import FormationError
+from faultcheck import FleetLog
 
 PHASES = ("formation reached", "jammer near G2", "jammer left G2", "formation re-formed",
           "jammer near G1", "jammer left G1")
@@ -32,7 +33,8 @@ class JammerTest(unittest.TestCase):
         lock = threading.Lock()
         pos = {}
         s = {"phase": 0, "times": [], "broken_near_g2": False, "g2_away": 0.0, "g1_moved": 0.0,
-             "min_jammer": math.inf, "min_d12": math.inf, "p0": None, "j0": None}
+             "p0": None, "j0": None}
+        log = FleetLog(("g1", "g2", "jammer"))   # every pose, for the distances
 
         def on_pose(body):
             def callback(msg):
@@ -53,8 +55,6 @@ class JammerTest(unittest.TestCase):
             with lock:
                 if len(pos) < 3:
                     return
-                s["min_jammer"] = min(s["min_jammer"], dist("jammer", "g1"), dist("jammer", "g2"))
-                s["min_d12"] = min(s["min_d12"], dist("g1", "g2"))
                 held = msg.held_for >= hold
                 phase = s["phase"]
                 if phase in (0, 3) and held:
@@ -89,18 +89,25 @@ class JammerTest(unittest.TestCase):
                 if s["phase"] >= len(PHASES):
                     break
             time.sleep(0.05)
-        with lock:
+        with lock, log.lock:
             r = dict(s)
+            # over poses of the same mocap sample, so that a late callback cannot fake them
+            r["min_d12"], r["d12_at"] = log.min_distance("g1", "g2")
+            r["min_jammer"], r["jammer_at"] = min(log.min_distance("jammer", "g1"),
+                                                  log.min_distance("jammer", "g2"),
+                                                  key=lambda d: d[0])
         rospy.loginfo("check_jammer: phases %s at %s; G2 moved away %.3f m, broken %s, G1 "
-                      "moved %.3f m; min jammer distance %.3f m, min d12 %.3f m",
+                      "moved %.3f m; min jammer distance %.3f m at %s s, min d12 %.3f m at %s s",
                       PHASES[:r["phase"]], r["times"], r["g2_away"], r["broken_near_g2"],
-                      r["g1_moved"], r["min_jammer"], r["min_d12"])
+                      r["g1_moved"], r["min_jammer"], r["jammer_at"], r["min_d12"], r["d12_at"])
         self.assertGreaterEqual(r["phase"], 3, "stopped before: " + PHASES[min(r["phase"], 2)])
         self.assertGreater(r["g2_away"], moved, "G2 did not move away from the jammer")
         self.assertTrue(r["broken_near_g2"], "the jammer did not break the formation")
         self.assertGreaterEqual(r["phase"], len(PHASES), "stopped before: " + PHASES[r["phase"]]
                                 if r["phase"] < len(PHASES) else "")
         self.assertGreater(r["g1_moved"], moved, "G1 did not move when the jammer came close")
+        self.assertTrue(r["d12_at"] is not None and r["jammer_at"] is not None,
+                        "no poses of the same sample")
         self.assertGreater(r["min_jammer"], 2.0 * d_safe, "the jammer touched a ground robot")
         self.assertGreater(r["min_d12"], 2.0 * d_safe, "G1 and G2 came within 2 d_Safe")
 

@@ -42,19 +42,18 @@ class RespawnTest(unittest.TestCase):
         self.assertIsNotNone(pid, "no pid for {}".format(node))
         os.kill(pid, signal.SIGKILL)
         killed = rospy.get_time()
-        # the respawned node commands again: a command received well after the kill
-        resumed = log.wait_for(lambda f: f.commands(robot, killed + 0.5, math.inf), 60.0)
+        # the respawned node commands again (what arrives within 0.05 s was in flight)
+        after = killed + 0.05
+        resumed = log.wait_for(lambda f: f.commands(robot, after, math.inf), 60.0)
         self.assertTrue(resumed, "{} was not respawned".format(node))
         new_pid = node_pid(node)
         ok = log.wait_for(lambda f: f.held_after(killed + 1.0, hold) is not None, 60.0)
         with log.lock:
-            first_new = log.commands(robot, killed + 0.5, math.inf)[0][0]
-            last_old = max(t for t, _, _ in log.commands(robot, 0.0, killed + 0.5))
-            still = log.still_since(robot, killed, last_old + 0.3 if first_new - last_old > 0.6
-                                    else first_new)
-            g2 = {round(t, 3): (x, y) for t, x, y in log.poses["g2"]}
-            d12 = min((math.hypot(x - g2[round(t, 3)][0], y - g2[round(t, 3)][1])
-                       for t, x, y in log.poses["g1"] if round(t, 3) in g2), default=-1.0)
+            first_new = log.commands(robot, after, math.inf)[0][0]
+            last_old = max(t for t, _, _ in log.commands(robot, 0.0, after))
+            gap = first_new - last_old
+            still = log.still_since(robot, last_old, first_new)
+            d12 = log.min_distance("g1", "g2")[0]
             held = log.held_after(killed + 1.0, hold)
         rospy.loginfo("check_respawn %s (pid %s -> %s): killed at %.2f s, last command %.2f s, "
                       "%s still from %s, first command of the new node %.2f s (%.2f s "
@@ -62,8 +61,11 @@ class RespawnTest(unittest.TestCase):
                       new_pid, killed, last_old, robot, still, first_new, first_new - last_old,
                       d12, held)
         self.assertNotEqual(new_pid, pid, "the node was not restarted")
+        # the robot's stop can only be seen if the node was away longer than the watchdog
+        self.assertGreater(gap, watchdog + 0.15, "respawned too fast to see the stop")
         self.assertIsNotNone(still, "{} kept moving without its controller".format(robot))
         self.assertLessEqual(still - last_old, watchdog + 0.05, "stopped too late")
+        self.assertTrue(math.isfinite(d12), "no G1 and G2 poses of the same sample")
         self.assertGreater(d12, 2.0 * d_safe, "G1 and G2 came too close")
         self.assertTrue(ok and held is not None, "formation not reached after the respawn")
 

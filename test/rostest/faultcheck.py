@@ -20,7 +20,8 @@ class FleetLog:
     def __init__(self, bodies=BODIES):
         self.lock = threading.Lock()
         self.poses = {b: [] for b in bodies}      # (stamp, x, y)
-        self.cmds = {b: [] for b in bodies}       # (receipt, a, b): v, w or roll, pitch
+        # (time, a, b): v, w on receipt here, or roll, pitch at the controller's stamp
+        self.cmds = {b: [] for b in bodies}
         self.errors = []                          # (stamp, held_for, t_bar)
         for body in bodies:
             rospy.Subscriber("/vrpn_client_node/{}/pose".format(body), PoseStamped,
@@ -42,7 +43,7 @@ class FleetLog:
 
     def _on_attitude(self, msg):
         with self.lock:
-            self.cmds["drone"].append((rospy.get_time(), msg.roll, msg.pitch))
+            self.cmds["drone"].append((msg.header.stamp.to_sec(), msg.roll, msg.pitch))
 
     def _on_twist(self, body):
         def callback(msg):
@@ -83,9 +84,10 @@ class FleetLog:
     def commands(self, body, t0, t1):
         return [(t, a, b) for t, a, b in self.cmds[body] if t0 <= t < t1]
 
-    def still_since(self, body, t0, t1, tolerance=0.003):
+    def still_since(self, body, t0, t1, tolerance=0.003, min_still=0.1):
         """The earliest stamp in [t0, t1) from which the body's pose stays within
-        ``tolerance`` m of itself until t1 (it has stopped), or None."""
+        ``tolerance`` m of its last pose in the window (it has stopped), or None when it
+        was not still for at least ``min_still`` s before t1 (it never stopped)."""
         poses = [(s, x, y) for s, x, y in self.poses[body] if t0 <= s < t1]
         if not poses:
             return None
@@ -94,7 +96,21 @@ class FleetLog:
             if math.hypot(x - poses[-1][1], y - poses[-1][2]) > tolerance:
                 break
             still = (s, x, y)
-        return still[0]
+        return still[0] if poses[-1][0] - still[0] >= min_still else None
+
+    def min_distance(self, a, b, t0=-math.inf, t1=math.inf):
+        """(distance, stamp): the closest two bodies came, over poses of the same mocap
+        sample (equal stamps), so that a late callback cannot fake a near miss; (inf, None)
+        without common samples."""
+        other = {round(s, 4): (x, y) for s, x, y in self.poses[b] if t0 <= s < t1}
+        best = (math.inf, None)
+        for s, x, y in self.poses[a]:
+            q = other.get(round(s, 4))
+            if q is not None and t0 <= s < t1:
+                d = math.hypot(x - q[0], y - q[1])
+                if d < best[0]:
+                    best = (d, s)
+        return best
 
     def moved(self, body, t0, t1):
         """Largest distance from its pose at t0 the body reached in [t0, t1)."""

@@ -407,7 +407,7 @@ PAYLOAD_CASES = {
                    _oracle_fixed("<dB", lambda v: v[1] <= 2)),
     "clock": (p.decode_clock, p.FrameType.CLOCK,
               _gen_fixed(8, _valid_clock, lambda rng: struct.pack("<d", -rng.uniform(1e-9, 1e6))),
-              _oracle_fixed("<d", lambda v: v[0] >= 0)),
+              _oracle_fixed("<d", lambda v: 0 <= v[0] < p.MAX_STAMP)),
     "hello": (p.decode_hello, p.FrameType.HELLO, _gen_hello, _oracle_hello),
     "pose": (p.decode_pose, p.FrameType.POSE, _gen_pose, _oracle_pose),
     "status": (p.decode_status, p.FrameType.STATUS, _gen_status, _oracle_status),
@@ -601,3 +601,50 @@ def test_a_stream_of_oversized_headers_is_dropped_two_bytes_at_a_time():
     assert dec.feed(header * count + p.encode_clock(9, 2.0))[-1].seq == 9
     assert dec.rejected >= count
     assert dec._buf.peak <= dec.max_buffer
+
+
+@pytest.mark.parametrize("sender_stamp", [True, False], ids=["sender", "receipt"])
+def test_relay_core_never_raises_and_publishes_only_sane_poses(sender_stamp):
+    """100 000 decoded POSE items with wild content (unknown names, NaN, inf, negative and
+    huge stamps, jumps, out-of-arena positions, bad quaternions) through the relay's logic:
+    nothing raises, and every pose it would publish is finite, inside the arena, stamped
+    within what a ROS time holds, and no faster than the body's limit."""
+    from airground_formation.station import RelayCore
+    limits = PoseLimits()
+    core = RelayCore(["drone", "g1", "g2"], limits, 120.0, use_sender_stamp=sender_stamp)
+    rng = random.Random("relay-{}".format(sender_stamp))
+    wild = [math.nan, math.inf, -math.inf, -5.0, 5e9, 1e300, -1e300]
+    published = {}
+    t = 0.0
+    count = 0
+    for i in range(N):
+        t += 1.0 / 360
+        name = rng.choice(["drone", "g1", "g2", "g3", "jammer", "x" * 20])
+        stamp, x, y = t, 0.3 * math.sin(t), 0.3 * math.cos(t)
+        kind = rng.random()
+        if kind < 0.1:
+            stamp = rng.choice(wild)
+        elif kind < 0.2:
+            x = rng.choice(wild)
+        elif kind < 0.3:
+            x += rng.uniform(-30.0, 30.0)
+        q = (0.0, 0.0, 0.0, 1.0) if rng.random() < 0.9 else (rng.uniform(-2, 2), 0.0, 0.0,
+                                                               rng.choice(wild + [0.5]))
+        pose = p.Pose(name, stamp, x, y, 0.5, q[0], q[1], q[2], q[3])
+        out = core.pose(pose, t + 100.0)
+        if out is None:
+            continue
+        count += 1
+        assert name in ("drone", "g1", "g2")
+        values = (out.stamp, out.x, out.y, out.z, out.yaw)
+        assert all(math.isfinite(v) for v in values), values
+        assert 0.0 <= out.stamp < p.MAX_STAMP
+        assert all(lo <= v <= hi for v, lo, hi in zip((out.x, out.y, out.z), limits.arena_min,
+                                                       limits.arena_max))
+        last = published.get(name)
+        if last is not None and out.stamp > last.stamp:
+            speed = math.hypot(out.x - last.x, out.y - last.y) / (out.stamp - last.stamp)
+            assert speed <= limits.for_body(name).max_speed + 1e-9, (name, speed)
+        published[name] = out
+    assert count > 5000 and core.unknown_count > 0
+    assert {"g3", "jammer"} <= core.unknown

@@ -101,3 +101,24 @@ def test_frames_are_bounded():
     decoder = protocol.StreamDecoder()
     decoder.feed(b"\xff" * (1 << 20))
     assert len(decoder._buf) <= decoder.max_buffer and decoder.rejected > 0
+
+
+@pytest.mark.parametrize("env,expected", [
+    ({}, "127.0.0.1"),
+    ({"ROS_MASTER_URI": "http://127.0.0.1:11311"}, "127.0.0.1"),
+    ({"ROS_MASTER_URI": "http://10.1.2.3:11311"}, "0.0.0.0"),
+    ({"ROS_IP": "10.1.2.4"}, "0.0.0.0"),
+], ids=["default", "local-master", "remote-master", "lab-ros-ip"])
+def test_env_sh_keeps_a_local_graph_on_loopback(env, expected):
+    """ROS nodes bind what rosgraph.network.get_bind_address says: 127.0.0.1 when ROS_IP
+    is loopback, 0.0.0.0 otherwise. scripts/env.sh sets ROS_IP=127.0.0.1 for a graph on
+    this machine alone, and leaves a lab's settings alone."""
+    import subprocess
+    base = {k: v for k, v in os.environ.items()
+            if k not in ("ROS_IP", "ROS_HOSTNAME", "ROS_MASTER_URI")}
+    base.update(env)
+    script = ('. "{}/scripts/env.sh" && python -c "import rosgraph.network as n; '
+              'print(n.get_bind_address())"').format(ROOT)
+    out = subprocess.run(["bash", "-c", script], env=base, stdout=subprocess.PIPE,
+                         universal_newlines=True, check=True).stdout.split()
+    assert out[-1] == expected, out

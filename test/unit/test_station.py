@@ -74,6 +74,39 @@ def test_stamp_mapper_keeps_the_sender_spacing_and_ignores_non_finite_stamps():
     assert math.isnan(m.local(float("nan"), 100.04))
     assert math.isnan(m.local(float("inf"), 100.05))
     assert m.local(0.02, 100.025) == pytest.approx(100.025)   # the offset was not poisoned
+    # one wild stamp (a sender clock 1e9 s ahead, once) leaves the offset alone
+    assert m.local(1e9, 100.035) == pytest.approx(100.035)    # stamped on receipt
+    assert m.local(0.04, 100.045) == pytest.approx(100.045)
+    # a sender clock that really leapt ahead: confirmed by the next datagram, then followed
+    m.local(5000.0, 100.055)
+    assert m.local(5000.01, 100.065) == pytest.approx(100.065)
+    assert m.local(5000.02, 100.075) == pytest.approx(100.075)
+
+
+def test_pose_filter_rejects_stamps_a_ros_time_cannot_hold_and_future_poses_are_not_fresh():
+    from airground_formation.station import TrackedBody
+    f = PoseFilter(LIMITS)
+    assert f.accept(-5.0, 0.0, 0.0, 0.0, *Q0) is None
+    assert f.accept(5e9, 0.0, 0.0, 0.0, *Q0) is None
+    assert f.rejected.bad_stamp == 2 and f.accepted == 0
+    track = TrackedBody(LIMITS)
+    track.update(100.0, 0.0, 0.0, 0.0, *Q0)
+    assert not track.stale(99.5)          # a little ahead of this clock: fresh
+    assert track.stale(98.0)              # 2 s ahead: a clock that jumped, not fresh
+    assert track.stale(100.2)             # older than stale_timeout
+
+
+def test_a_long_offset_becomes_plausible_only_at_the_bodys_speed():
+    """2 m off for 1.5 s: still rejected (1 m/s allows 2 m only after 2 s), and the true
+    pose is accepted again at once."""
+    f = PoseFilter(LIMITS.for_body("g1"))
+    assert f.accept(0.0, 0.0, 0.0, 0.0, *Q0) is not None
+    t = 0.0
+    while t < 1.5:
+        t += 1.0 / 120
+        assert f.accept(t, 2.0, 0.0, 0.0, *Q0) is None
+    assert f.accept(t + 0.01, 0.05, 0.0, 0.0, *Q0) is not None
+    assert f.accept(t + 3.0, 2.0, 0.0, 0.0, *Q0) is not None  # 2 m in 3 s: it could have
 
 
 def test_yaw_and_velocity():
