@@ -71,11 +71,17 @@ def _body_speeds():
     if not isinstance(raw, dict):
         _fatal(rospy.get_name(), ConfigError("~body_max_speed", "must be a mapping body: m/s, "
                                              "got {!r}".format(raw)))
+    speeds = {"drone": 3.0}   # a mapping given adds to (or overrides) the drone's default
     try:
-        return tuple((str(k), finite_float(v, "~body_max_speed/{}".format(k), None,
-                                           positive=True)) for k, v in raw.items())
+        for key, value in raw.items():
+            if key not in protocol.BODIES:
+                raise ConfigError("~body_max_speed", "unknown body {!r} (bodies: {})".format(
+                    key, ", ".join(protocol.BODIES)))
+            speeds[str(key)] = finite_float(value, "~body_max_speed/{}".format(key), None,
+                                            positive=True)
     except ConfigError as exc:
         _fatal(rospy.get_name(), exc)
+    return tuple(sorted(speeds.items()))
 
 
 def _pose_limits():
@@ -96,7 +102,7 @@ def _pose_limits():
 def _bodies(default):
     """~bodies: a non-empty list of body names (drone, g1, g2, jammer)."""
     raw = _param("bodies", default)
-    known = ("drone", "g1", "g2", "jammer")
+    known = protocol.BODIES
     if not isinstance(raw, list) or not raw or any(b not in known for b in raw):
         _fatal(rospy.get_name(), ConfigError("~bodies", "must be a non-empty list of {}, got "
                                              "{!r}".format(", ".join(known), raw)))
@@ -505,8 +511,8 @@ def run_formation_monitor() -> None:
     except Exception as exc:
         _fatal("formation_monitor", exc)
     epsilon = _number("epsilon", scenario.epsilon, positive=True)
-    core = FormationMonitorCore(scenario.target, gains.model.r, epsilon,
-                                d_safe=_number("d_safe", 0.13, positive=True),
+    d_safe = _number("d_safe", 0.13, positive=True)
+    core = FormationMonitorCore(scenario.target, gains.model.r, epsilon, d_safe=d_safe,
                                 pose_limits=_pose_limits(),
                                 max_gap=_number("max_gap", 0.5, positive=True))
     lock = threading.Lock()
@@ -514,7 +520,6 @@ def run_formation_monitor() -> None:
         rospy.Subscriber(POSE_TOPIC.format(body), PoseStamped,
                          _tracker_callback(core.bodies[body], lock), queue_size=1)
     pub = rospy.Publisher("/formation/error", FormationError, queue_size=10)
-    d_safe = _number("d_safe", 0.13, positive=True)
     obstacles = {"msg": None}
     distance_pub = rospy.Publisher("/formation/obstacle_distances", ObstacleDistances,
                                    queue_size=10)
@@ -524,18 +529,22 @@ def run_formation_monitor() -> None:
 
     rospy.Subscriber("/obstacles", ObstacleArray, on_obstacles, queue_size=1)
 
-    def publish_distances(now, stamp):
+    def publish_distances(sample, stamp):
+        """From the same poses as the errors; a dynamic obstacle (the jammer) of an
+        /obstacles message older than 0.5 s is left out, the static cones stay."""
         seen = obstacles["msg"]
-        if seen is None or not seen.positions:
+        if seen is None:
             return
-        with lock:
-            robots = [(n, core.bodies[n].last.x, core.bodies[n].last.y) for n in ("g1", "g2")]
-        table = obstacle_distances(robots, [(p.x, p.y, r) for p, r in zip(seen.positions,
-                                                                          seen.radii)], d_safe)
+        fresh = sample.stamp - seen.header.stamp.to_sec() <= 0.5
+        kept = [(p, r) for p, r, d in zip(seen.positions, seen.radii, seen.dynamic)
+                if fresh or not d]
+        if not kept:
+            return
+        table = obstacle_distances(sample.centres, [(p.x, p.y, r) for p, r in kept], d_safe)
         msg = ObstacleDistances()
         msg.header.stamp, msg.header.frame_id = stamp, "world"
         msg.robots = list(table.robots)
-        msg.obstacles, msg.radii = list(seen.positions), list(seen.radii)
+        msg.obstacles, msg.radii = [p for p, _ in kept], [r for _, r in kept]
         msg.distances = [d for row in table.distances for d in row]
         msg.min_clearance = table.min_clearance
         distance_pub.publish(msg)
@@ -575,7 +584,7 @@ def run_formation_monitor() -> None:
             msg.t_bar = math.nan if sample.t_bar is None else sample.t_bar
             msg.held_for = sample.held_for
             pub.publish(msg)
-            publish_distances(now, msg.header.stamp)
+            publish_distances(sample, msg.header.stamp)
             if sample.collision and halt_on_collision and not state.get("halted"):
                 state["halted"] = True
                 rospy.logwarn("formation_monitor: collision at %.2f s: halting the ground robots "
@@ -612,8 +621,6 @@ def run_teleop_keyboard() -> None:
                               max_turn=_number("max_turn", 0.5, positive=True),
                               key_timeout=_number("key_timeout", 0.5, positive=True))
         rate = _number("repeat_rate", 10.0, positive=True)
-        if not rate > 0:
-            raise ValueError("~repeat_rate must be positive")
     except ValueError as exc:
         _fatal("teleop_keyboard", exc)
     topic = _param("topic", "/jammer/cmd_vel")
@@ -694,8 +701,6 @@ def run_jammer_script() -> None:
             r=_number("r", 0.1, positive=True), gain=_number("gain", 1.0, positive=True),
             v_max=_number("v_max", 0.5, positive=True), omega_max=_number("omega_max", 0.5, positive=True)))
         rate = _number("rate", 50.0, positive=True)
-        if not rate > 0:
-            raise ValueError("~rate must be positive, got {!r}".format(rate))
     except Exception as exc:
         _fatal("jammer_script", exc)
     lock = threading.Lock()

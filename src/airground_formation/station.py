@@ -320,6 +320,7 @@ class FormationSample:
     collision: bool
     t_bar: Optional[float]        # time after which the errors have stayed below eps, so far
     held_for: float               # how long the formation has held (0 when broken)
+    centres: Tuple[Tuple[str, float, float], ...] = ()  # (name, x, y) of G1, G2 used
 
 
 class FormationMonitorCore:
@@ -376,9 +377,11 @@ class FormationMonitorCore:
             self.collisions += 1
         self._in_collision = collision
         since = self.stretch.update(now, errors)
+        centres = (("g1", g1.x, g1.y), ("g2", g2.x, g2.y))
         if since is None:
-            return FormationSample(now, errors, d12, collision, None, 0.0)
-        return FormationSample(now, errors, d12, collision, since - self.start, now - since)
+            return FormationSample(now, errors, d12, collision, None, 0.0, centres)
+        return FormationSample(now, errors, d12, collision, since - self.start, now - since,
+                               centres)
 
 
 class ObstacleDistances(NamedTuple):

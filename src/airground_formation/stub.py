@@ -40,6 +40,7 @@ class Link:
     seq: proto.SequenceTracker = field(default_factory=proto.SequenceTracker)
     frames: int = 0
     bad_payloads: int = 0
+    closed: bool = False
 
 
 @dataclass
@@ -80,6 +81,9 @@ class StubServer:
         self._seq = 0
         self._next_clock = 0.0
         self._stop = False
+        self._accept_warned = -1e9
+        self._mocap_resolved = None  # type: Optional[Tuple[str, int]]
+        self._next_resolve = -1e9
 
     def stop(self, *_args) -> None:
         self._stop = True
@@ -93,7 +97,10 @@ class StubServer:
             except (BlockingIOError, InterruptedError):
                 return
             except OSError as exc:  # e.g. EMFILE: try again on the next pass
-                LOG.warning("accept failed: %s", exc)
+                now = self.clock()
+                if now - self._accept_warned > 5.0:
+                    self._accept_warned = now
+                    LOG.warning("accept failed: %s", exc)
                 return
             if len(self.links) >= MAX_CLIENTS:
                 self.counters.links_refused += 1
@@ -114,6 +121,7 @@ class StubServer:
             pass
         self.links.pop(link.sock.fileno(), None)
         link.sock.close()
+        link.closed = True
         self.counters.links_closed += 1
 
     def _read(self, link: Link) -> None:
@@ -129,6 +137,8 @@ class StubServer:
             return
         before = link.decoder.rejected
         for frame in link.decoder.feed(data):
+            if link.closed:  # closed by one of these frames (a refused HELLO)
+                break
             self._handle(link, frame)
         self.counters.frames_rejected += link.decoder.rejected - before
 
@@ -173,9 +183,26 @@ class StubServer:
         link.frames += 1
         self.counters.frames += 1
 
+    def _mocap_target(self) -> Optional[Tuple[str, int]]:
+        """The mocap destination as an address, resolved once (a host name such as a
+        compose service's may not resolve yet: retried once a second, not per datagram)."""
+        if self._mocap_resolved is None and self.clock() >= self._next_resolve:
+            self._next_resolve = self.clock() + 1.0
+            try:
+                info = socket.getaddrinfo(self.mocap_addr[0], self.mocap_addr[1],
+                                          socket.AF_INET, socket.SOCK_DGRAM)
+                self._mocap_resolved = info[0][4][:2]
+            except (OSError, UnicodeError) as exc:
+                LOG.warning("mocap destination %s:%d: %s", self.mocap_addr[0],
+                            self.mocap_addr[1], exc)
+        return self._mocap_resolved
+
     def _send(self, frame: bytes) -> None:
+        target = self._mocap_target()
+        if target is None:
+            return
         try:
-            self.udp.sendto(frame, self.mocap_addr)
+            self.udp.sendto(frame, target)
         except OSError:
             pass  # nobody listening yet: datagrams are fire and forget
 

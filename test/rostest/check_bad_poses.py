@@ -60,8 +60,11 @@ class BadPosesTest(unittest.TestCase):
                 for (s0, x0, y0), (s1, x1, y1) in zip(poses, poses[1:]):
                     self.assertTrue(math.isfinite(x1) and math.isfinite(y1) and abs(x1) < 10
                                     and abs(y1) < 10, "{} published a bad pose".format(body))
+                    # the relay's limits: 3 m/s for the drone, 1 m/s for a ground robot
+                    limit = 3.0 if body == "drone" else 1.0
                     speed = math.hypot(x1 - x0, y1 - y0) / max(s1 - s0, 1e-3)
-                    self.assertLess(speed, 5.0, "{} published a jump at {:.2f}".format(body, s1))
+                    self.assertLessEqual(speed, limit + 1e-6, "{} published a jump at {:.2f}"
+                                         .format(body, s1))
             for body, cmds in log.cmds.items():
                 self.assertTrue(cmds and all(math.isfinite(a) and math.isfinite(b)
                                              for _, a, b in cmds), body)

@@ -29,7 +29,7 @@ class LinkLossTest(unittest.TestCase):
         def on_status(msg):
             with lock:
                 status[msg.body].append((msg.header.stamp.to_sec(), msg.connected,
-                                         msg.reconnects))
+                                         msg.reconnects, msg.backoff))
 
         for name in status:
             rospy.Subscriber("/bridge/{}/status".format(name), LinkStatus, on_status,
@@ -41,22 +41,29 @@ class LinkLossTest(unittest.TestCase):
             mine = status[body]
             moving = log.moved(body, start - 0.5, start)
             still = log.still_since(body, start, end - 0.05)
-            down = [t for t, up, _ in mine if start < t < end and not up]
-            back = next((t for t, up, n in mine if t >= end and up and n >= 1), None)
-            others = {b: max((n for _, _, n in s), default=-1) for b, s in status.items()
+            down = [t for t, up, _, _ in mine if start < t < end and not up]
+            backoffs = [b for t, up, _, b in mine if start < t < end and not up]
+            back, retries = next(((t, n) for t, up, n, _ in mine if t >= end and up and n >= 1),
+                                 (None, 0))
+            others = {b: max((n for _, _, n, _ in s), default=-1) for b, s in status.items()
                       if b != body}
             again = log.moved(body, end, end + 2.0)
             held = log.held_after(end + 1.0, hold)
         rospy.loginfo("check_link_loss %s [%.1f, %.1f): moving %.3f m in the last 0.5 s, "
                       "still from %s (%.3f s after the link went), link down reported %d "
-                      "times, back at %s (%.2f s after the robot returned), others' "
+                      "times with back-offs %s, back at %s (%.2f s after the robot returned, %d "
+                      "connections), others' "
                       "reconnects %s, moved %.3f m after, formation held at %s", body, start,
-                      end, moving, still, (still or 0.0) - start, len(down), back,
-                      (back or 0.0) - end, others, again, held)
+                      end, moving, still, (still or 0.0) - start, len(down),
+                      ["{:.1f}".format(b) for b in backoffs], back,
+                      (back or 0.0) - end, retries, others, again, held)
         self.assertGreater(moving, 0.02, "{} was not moving before the link loss".format(body))
         self.assertIsNotNone(still, "{} kept moving without a link".format(body))
         self.assertLessEqual(still - start, watchdog + 0.05, "stopped too late")
         self.assertTrue(down, "the bridge never reported the link down")
+        # refused again and again for 2 s, the bridge waits twice as long each time (0.1,
+        # 0.2, 0.4, 0.8, 1.6 s): a handful of connections, not one per 0.1 s poll
+        self.assertTrue(2 <= retries <= 8, "{} connections in the outage".format(retries))
         self.assertIsNotNone(back, "the bridge did not reconnect")
         self.assertTrue(all(n == 0 for n in others.values()), "other links dropped")
         self.assertGreater(again, 0.02, "{} did not drive again".format(body))

@@ -28,37 +28,41 @@ def _trees():
             yield path, ast.parse(handle.read(), path)
 
 
+def _forbidden(tree, path):
+    """Imports of unpickling modules, eval/exec-like calls, unsafe yaml loads and shell=."""
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) \
+                else [node.module or ""]
+            found += ["{}: import {}".format(path, n) for n in names
+                      if n.split(".")[0] in FORBIDDEN_MODULES]
+        elif isinstance(node, ast.Call):
+            func = node.func
+            if isinstance(func, ast.Name) and func.id in FORBIDDEN_CALLS:
+                found.append("{}:{}: {}()".format(path, node.lineno, func.id))
+            if isinstance(func, ast.Attribute) and func.attr in ("load", "unsafe_load",
+                                                                 "full_load") and \
+                    isinstance(func.value, ast.Name) and func.value.id == "yaml":
+                found.append("{}:{}: yaml.{}".format(path, node.lineno, func.attr))
+            if any(k.arg == "shell" for k in node.keywords):
+                found.append("{}:{}: shell=".format(path, node.lineno))
+    return found
+
+
 def test_no_unpickling_or_evaluation_anywhere():
     found = []
     for path, tree in _trees():
-        for node in ast.walk(tree):
-            if isinstance(node, (ast.Import, ast.ImportFrom)):
-                names = [a.name for a in node.names] if isinstance(node, ast.Import) \
-                    else [node.module or ""]
-                found += ["{}: import {}".format(path, n) for n in names
-                          if n.split(".")[0] in FORBIDDEN_MODULES]
-            elif isinstance(node, ast.Call):
-                func = node.func
-                if isinstance(func, ast.Name) and func.id in FORBIDDEN_CALLS:
-                    found.append("{}:{}: {}()".format(path, node.lineno, func.id))
-                # yaml.load without a safe loader; yaml.unsafe_load
-                if isinstance(func, ast.Attribute) and func.attr in ("load", "unsafe_load",
-                                                                     "full_load") and \
-                        isinstance(func.value, ast.Name) and func.value.id == "yaml":
-                    found.append("{}:{}: yaml.{}".format(path, node.lineno, func.attr))
-                if any(k.arg == "shell" for k in node.keywords):
-                    found.append("{}:{}: shell=".format(path, node.lineno))
+        found += _forbidden(tree, path)
     assert not found, found
 
 
-def test_the_scan_would_see_a_forbidden_call(tmp_path):
-    """The AST scan above is not vacuous: it flags these."""
-    bad = "import pickle\nimport yaml\nyaml.load(x)\neval(y)\n"
-    tree = ast.parse(bad)
-    calls = [n.func for n in ast.walk(tree) if isinstance(n, ast.Call)]
-    assert any(isinstance(f, ast.Name) and f.id == "eval" for f in calls)
-    assert any(isinstance(f, ast.Attribute) and f.attr == "load" for f in calls)
-    assert any(isinstance(n, ast.Import) and n.names[0].name == "pickle" for n in ast.walk(tree))
+def test_the_scan_sees_each_forbidden_thing():
+    """The scan above is not vacuous: it flags each of these, and nothing in clean code."""
+    bad = ("import pickle\nfrom marshal import loads\nimport yaml\nyaml.load(x)\n"
+           "eval(y)\nexec(z)\nsubprocess.run(c, shell=True)\n")
+    assert len(_forbidden(ast.parse(bad), "bad.py")) == 6
+    assert _forbidden(ast.parse("import yaml\nyaml.safe_load(x)\n"), "ok.py") == []
 
 
 def test_servers_bind_loopback_by_default():

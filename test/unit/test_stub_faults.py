@@ -1,0 +1,101 @@
+"""The stub's fault injection (docs/reliability.md): bad poses, link outages, and the
+command-line checks of their windows."""
+
+import math
+import threading
+
+import pytest
+
+from airground_formation import cli
+from airground_formation.links import RobotLink
+from airground_formation.stub import StubServer
+from airground_formation.stubworld import StubConfig, StubWorld, corrupt_pose
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["--bad-poses", "g9:1:2:nan"], "--bad-poses: no body 'g9' in scenario triangle_top"),
+    (["--link-outage", "g1:3:2"], "--link-outage: need 0 <= START < END"),
+    (["--blackout", "drone:-1:2"], "--blackout: need 0 <= START < END"),
+    (["--link-outage", "jammer:1:2"], "no body 'jammer'"),
+])
+def test_fault_windows_are_checked(argv, message, capsys):
+    assert cli.main(["stub", "--scenario", "triangle_top"] + argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_bad_pose_kind_is_checked(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["stub", "--scenario", "triangle_top", "--bad-poses", "g1:1:2:wild"])
+    assert "KIND must be one of nan, inf, arena, jump" in capsys.readouterr().err
+
+
+def test_corrupt_pose_kinds():
+    assert math.isnan(corrupt_pose("nan", 1.0, 2.0, 0.0)[0])
+    assert corrupt_pose("inf", 1.0, 2.0, 0.0)[1] == math.inf
+    assert corrupt_pose("arena", 1.0, 2.0, 0.0) == (51.0, 2.0, 0.0)
+    assert corrupt_pose("jump", 1.0, 2.0, 0.0) == (3.0, 2.0, 0.0)
+    with pytest.raises(ValueError):
+        corrupt_pose("other", 0.0, 0.0, 0.0)
+
+
+def test_bad_poses_are_sent_in_their_window_only():
+    world = StubWorld({"g1": (0.0, 0.0, 0.0)},
+                      StubConfig(mocap_noise=0.0, mocap_heading_noise=0.0,
+                                 bad_poses=(("g1", 0.5, 1.0, "arena"),)))
+    xs = []
+    while world.time < 1.5:
+        xs += [(p.stamp, p.x) for p in world.step()]
+    inside = [x for t, x in xs if 0.5 <= t < 1.0]
+    outside = [x for t, x in xs if not 0.5 - 1e-9 <= t < 1.0]
+    assert inside and all(x == 50.0 for x in inside)
+    assert outside and all(x == 0.0 for x in outside)
+    assert world.mocap.corrupted == len(inside) == 60
+
+
+def test_link_outage_closes_and_refuses_the_link_then_lets_it_back():
+    """Real TCP: G1's link is cut at 0.3 s and refused until 0.8 s; the stub's watchdog
+    stops G1; the link comes back after the outage and G1 drives again."""
+    world = StubWorld({"g1": (0.0, 0.0, 0.0)},
+                      StubConfig(mocap_noise=0.0, link_outages=(("g1", 0.3, 0.8),)))
+    server = StubServer(world, command_port=0, mocap_addr=("127.0.0.1", 9), rate=1.0)
+    thread = threading.Thread(target=server.run, kwargs={"duration": 1.6})
+    thread.start()
+    link = RobotLink("g1", "127.0.0.1", server.port, min_backoff=0.05, max_backoff=0.1)
+    speeds = []
+    try:
+        while thread.is_alive():
+            if link.poll():
+                link.send_twist(world.time, 0.2, 0.0)
+            speeds.append((world.time, world.unicycles["g1"].v))
+            threading.Event().wait(0.005)
+    finally:
+        link.close()
+        thread.join()
+        server.close()
+    assert server.counters.outage_closes >= 2          # the cut, then refusals
+    assert world.unicycles["g1"].watchdog_stops >= 1
+    assert any(v == 0.0 for t, v in speeds if 0.6 <= t < 0.8)   # stopped in the outage
+    assert any(v == 0.2 for t, v in speeds if t >= 1.0)         # and driving again after
+    assert link.counters.connects >= 3
+
+
+def test_an_unresolvable_mocap_destination_is_retried_not_fatal():
+    """In docker compose the station's name may not resolve before its container starts:
+    the stub keeps simulating and resolves once a second, not on every datagram."""
+    calls = []
+    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig())
+    server = StubServer(world, command_port=0, mocap_addr=("no-such-host.invalid", 7411),
+                        rate=5.0)
+    real = server._mocap_target
+
+    def counting():
+        calls.append(server._next_resolve)
+        return real()
+
+    server._mocap_target = counting
+    try:
+        server.run(duration=1.0)
+    finally:
+        server.close()
+    assert world.time >= 0.99 and server._mocap_resolved is None
+    assert len(set(calls)) <= 2     # resolved at most twice in 0.2 s of wall time
