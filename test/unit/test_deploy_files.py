@@ -72,34 +72,29 @@ def _check_jsonschema(name, path):
                  path])
 
 
-def test_workflow_matches_the_github_workflow_schema(root):
-    proc = _check_jsonschema("github-workflows", os.path.join(root, WORKFLOW))
+#: (schema, file, a valid piece of it, a broken replacement the schema must refuse, and
+#: what its report must name)
+SCHEMA_CASES = [
+    ("github-workflows", WORKFLOW, "runs-on:", "runs_on:", "runs-on"),
+    ("compose-spec", COMPOSE, "condition: service_started", "condition: service_up",
+     "service_up"),
+]
+
+
+@pytest.mark.parametrize("schema,name,good,broken,named", SCHEMA_CASES,
+                         ids=[c[0] for c in SCHEMA_CASES])
+def test_file_matches_its_schema_and_a_broken_copy_does_not(schema, name, good, broken, named,
+                                                            root, tmp_path):
+    path = os.path.join(root, name)
+    proc = _check_jsonschema(schema, path)
     assert proc.returncode == 0, proc.stdout
-
-
-def test_workflow_schema_rejects_a_broken_workflow(root, tmp_path):
-    with open(os.path.join(root, WORKFLOW)) as f:
+    with open(path) as f:
         text = f.read()
-    assert "runs-on:" in text
-    bad = tmp_path / "ci.yml"
-    bad.write_text(text.replace("runs-on:", "runs_on:"))
-    proc = _check_jsonschema("github-workflows", str(bad))
-    assert proc.returncode != 0 and "runs-on" in proc.stdout, proc.stdout
-
-
-def test_compose_matches_the_compose_spec_schema(root):
-    proc = _check_jsonschema("compose-spec", os.path.join(root, COMPOSE))
-    assert proc.returncode == 0, proc.stdout
-
-
-def test_compose_schema_rejects_a_broken_file(root, tmp_path):
-    with open(os.path.join(root, COMPOSE)) as f:
-        text = f.read()
-    assert "condition: service_started" in text
-    bad = tmp_path / "compose.yaml"
-    bad.write_text(text.replace("condition: service_started", "condition: service_up"))
-    proc = _check_jsonschema("compose-spec", str(bad))
-    assert proc.returncode != 0 and "service_up" in proc.stdout, proc.stdout
+    assert good in text
+    bad = tmp_path / os.path.basename(name)
+    bad.write_text(text.replace(good, broken))
+    proc = _check_jsonschema(schema, str(bad))
+    assert proc.returncode != 0 and named in proc.stdout, proc.stdout
 
 
 # --- docker compose config -------------------------------------------------------------------
