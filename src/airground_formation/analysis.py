@@ -17,7 +17,7 @@ from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 
-from airground_formation import control, models
+from airground_formation import apf, control, models
 from airground_formation.bagfile import BagFormatError, PoseStreams, ReadReport
 from airground_formation.errors import AirGroundError, ConfigError
 from airground_formation.scenario import Scenario
@@ -78,7 +78,8 @@ class BagAnalysis:
     min_center_distance_12: float
     collision_intervals: List[Tuple[float, Optional[float]]]
     broken_intervals: List[Tuple[float, Optional[float]]]
-    min_obstacle_distance: Dict[str, Dict[str, float]]
+    min_obstacle_distance: Dict[str, Dict[str, float]]   # robot -> obstacle -> centre distance
+    min_obstacle_clearance: Dict[str, Dict[str, float]]  # ... minus radius and d_Safe
     plot_drone_xy: np.ndarray    # decimated trajectories, for the figure
     plot_g1_pose: np.ndarray
     plot_g2_pose: np.ndarray
@@ -103,6 +104,7 @@ class BagAnalysis:
             "collision_intervals": [list(i) for i in self.collision_intervals],
             "broken_intervals": [list(i) for i in self.broken_intervals],
             "min_obstacle_distance": self.min_obstacle_distance,
+            "min_obstacle_clearance": self.min_obstacle_clearance,
             "final_errors": [float(e) for e in self.final_errors],
             "epsilon": self.epsilon, "samples": self.samples, "start": self.start,
             "end": self.end, "window": list(self.window),
@@ -200,6 +202,10 @@ def _yaw(rows: np.ndarray) -> np.ndarray:
     return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
+#: s of bag time the analysis waits for the jammer's poses (more than a chunk spans).
+JAMMER_LAG = 60.0
+
+
 def _update_min(table: Dict[str, float], key: str, values: np.ndarray) -> None:
     if np.any(np.isfinite(values)):
         table[key] = min(table.get(key, math.inf), float(np.nanmin(values)))
@@ -209,10 +215,12 @@ class _Analysis:
     """The accumulators of one bag's analysis."""
 
     def __init__(self, scenario: Scenario, eps: float, lo: float, hi: float, r: float,
-                 d_safe: float, obstacle_radius: float, writer) -> None:
+                 d_safe: float, obstacle_radius: float, jammer_radius: float, writer) -> None:
         self.scenario, self.eps, self.lo, self.hi, self.r = scenario, eps, lo, hi, r
         self.collision_distance = 2.0 * d_safe
+        self.d_safe = d_safe
         self.obstacle_radius = obstacle_radius
+        self.jammer_radius = jammer_radius
         self.writer = writer
         self.joins = {b: NewestPose() for b in ("g1", "g2", "jammer")}
         self.drone = []  # type: List[np.ndarray]
@@ -224,6 +232,7 @@ class _Analysis:
         self.collisions, self.broken = StreamIntervals(), StreamIntervals()
         self.reached = False
         self.obstacles = {"g1": {}, "g2": {}}  # type: Dict[str, Dict[str, float]]
+        self.clearances = {"g1": {}, "g2": {}}  # type: Dict[str, Dict[str, float]]
         self.plot = Decimator(MAX_PLOT_POINTS, 8)
         self.jammer_plot = Decimator(MAX_PLOT_POINTS, 2)
 
@@ -266,12 +275,14 @@ class _Analysis:
             self.broken.add(t, ~settled)
         if np.any(np.isfinite(d12)):
             self.min_d12 = min(self.min_d12, float(np.nanmin(d12)))
+        sources = [("obstacle_{}".format(i), ox, oy, self.obstacle_radius)
+                   for i, (ox, oy) in enumerate(self.scenario.obstacles)]
+        sources.append(("jammer", jam[:, 0], jam[:, 1], self.jammer_radius))
         for name, g in (("g1", g1), ("g2", g2)):
-            for i, (ox, oy) in enumerate(self.scenario.obstacles):
-                _update_min(self.obstacles[name], "obstacle_{}".format(i),
-                            np.hypot(g[:, 0] - ox, g[:, 1] - oy) - self.obstacle_radius)
-            _update_min(self.obstacles[name], "jammer",
-                        np.hypot(g[:, 0] - jam[:, 0], g[:, 1] - jam[:, 1]))
+            for key, ox, oy, radius in sources:
+                d = np.hypot(g[:, 0] - ox, g[:, 1] - oy)
+                _update_min(self.obstacles[name], key, d)
+                _update_min(self.clearances[name], key, apf.clearance(d, radius, self.d_safe))
         self.samples += len(t)
         self.first = float(t[0]) if self.first is None else self.first
         self.last = float(t[-1])
@@ -290,14 +301,18 @@ class _Analysis:
 def analyze_bag(path: str, scenario: Scenario, topics: Optional[Mapping[str, str]] = None,
                 epsilon: Optional[float] = None, start: Optional[float] = None,
                 end: Optional[float] = None, time_source: str = "header", r: float = 0.18,
-                d_safe: float = 0.13, obstacle_radius: float = 0.0,
-                csv_path: Optional[str] = None) -> BagAnalysis:
+                d_safe: float = 0.13, obstacle_radius: Optional[float] = None,
+                jammer_radius: float = 0.13, csv_path: Optional[str] = None) -> BagAnalysis:
     """Analyse the run in ``path`` against ``scenario``.
 
     ``start``/``end`` (s from the bag's first message) select a window; ``time_source``
     is ``header`` (stamps) or ``bag`` (record time); ``csv_path`` receives the error
-    series as it is computed.
+    series as it is computed. Distances to obstacles are between centres; their
+    clearances take off the obstacle's radius (the scenario's ``obstacle_radius`` for
+    the cones, ``jammer_radius`` for the jammer) and d_Safe, as the monitor does.
     """
+    if obstacle_radius is None:
+        obstacle_radius = scenario.obstacle_radius
     if time_source not in ("header", "bag"):
         raise ConfigError("time", "must be header or bag, got {!r}".format(time_source))
     topics = dict(DEFAULT_TOPICS if topics is None else topics)
@@ -309,7 +324,8 @@ def analyze_bag(path: str, scenario: Scenario, topics: Optional[Mapping[str, str
     if writer is not None:
         writer.writerow(("t",) + ERROR_NAMES + ("center_distance_12",))
     job = _Analysis(scenario, eps, -math.inf if start is None else start,
-                    math.inf if end is None else end, r, d_safe, obstacle_radius, writer)
+                    math.inf if end is None else end, r, d_safe, obstacle_radius,
+                    jammer_radius, writer)
     seen = set()
     origin = []  # type: List[float]
 
@@ -327,6 +343,10 @@ def analyze_bag(path: str, scenario: Scenario, topics: Optional[Mapping[str, str
         else:
             job.joins[body].add(np.column_stack([rel, rows[:, 2], rows[:, 3], _yaw(rows)]))
         upto = min(job.joins["g1"].latest, job.joins["g2"].latest)
+        # The jammer's poses of a chunk may come after the drone's: wait for them, but no
+        # more than JAMMER_LAG s of bag time (a jammer that stopped, or none at all).
+        jammer = job.joins["jammer"].latest
+        upto = min(upto, max(jammer, upto - JAMMER_LAG))
         if math.isfinite(upto):
             job.process(upto)
 
@@ -357,5 +377,6 @@ def analyze_bag(path: str, scenario: Scenario, topics: Optional[Mapping[str, str
         t_bar_1=job.settle["g1"].since, t_bar_2=job.settle["g2"].since,
         min_center_distance_12=job.min_d12, collision_intervals=job.collisions.finish(),
         broken_intervals=job.broken.finish(), min_obstacle_distance=job.obstacles,
+        min_obstacle_clearance=job.clearances,
         plot_drone_xy=traj[:, 0:2], plot_g1_pose=traj[:, 2:5], plot_g2_pose=traj[:, 5:8],
         plot_jammer_xy=job.jammer_plot.result(), report=report, window=(start, end))

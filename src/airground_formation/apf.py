@@ -16,6 +16,14 @@ from airground_formation.compiled import elementwise
 MIN_DISTANCE = 1e-3
 
 
+def clearance(distance, radius, d_safe):
+    """What is left of a centre-to-centre distance to an obstacle once the obstacle's
+    radius and the robot's safety radius d_Safe are taken off: the robot keeps clear of
+    the obstacle while this is positive (the test of Section 5 with the cones). Floats
+    or arrays; the formation monitor and the bag analysis both report it."""
+    return distance - radius - d_safe
+
+
 @elementwise
 def repulsion_magnitude(distance, k_rep, d_rep):
     """|F| of (26): (k_rep / d_rep^2) (1/d - 1/d_rep) for d < d_rep, else 0."""

@@ -320,8 +320,10 @@ def _analysis_text(r) -> str:
         ", ".join(_span(i) for i in r.collision_intervals) or "none", r.min_center_distance_12))
     for robot, dists in sorted(r.min_obstacle_distance.items()):
         if dists:
+            clear = r.min_obstacle_clearance[robot]
             lines.append("  {} closest to: {}".format(robot, ", ".join(
-                "{} {:.3f} m".format(k, v) for k, v in sorted(dists.items()))))
+                "{} {:.3f} m (clearance {:+.3f} m)".format(k, v, clear[k])
+                for k, v in sorted(dists.items()))))
     lines.append("  final errors (m): " + ", ".join("{:+.4f}".format(e) for e in r.final_errors))
     return "\n".join(lines)
 

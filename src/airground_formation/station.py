@@ -13,7 +13,7 @@ from typing import Deque, NamedTuple, Optional, Sequence, Tuple
 
 import numpy as np
 
-from airground_formation import control, models
+from airground_formation import apf, control, models
 from airground_formation.control import FormationTarget, GroundLimits
 from airground_formation.gains import ControllerGains
 from airground_formation.protocol import MAX_STAMP
@@ -400,9 +400,9 @@ def obstacle_distances(robots: Sequence[Tuple[str, float, float]],
     obstacle's radius and the robot's safety radius d_Safe are taken off (< 0: too close)."""
     table = tuple(tuple(math.hypot(x - ox, y - oy) for ox, oy, _ in obstacles)
                   for _, x, y in robots)
-    clearance = min((d - o[2] - d_safe for row in table for d, o in zip(row, obstacles)),
-                    default=math.inf)
-    return ObstacleDistances(tuple(name for name, _, _ in robots), table, clearance)
+    least = min((apf.clearance(d, o[2], d_safe) for row in table
+                 for d, o in zip(row, obstacles)), default=math.inf)
+    return ObstacleDistances(tuple(name for name, _, _ in robots), table, least)
 
 
 class RelayCore:

@@ -257,3 +257,26 @@ def test_streaming_accumulators_equal_the_whole_series():
         assert settle.since == settling_time(t, errors, 0.1), trial
         assert single.since == settle.since, trial
         assert spans.finish() == intervals(t, mask), trial
+
+
+def test_obstacle_distances_and_clearances_have_known_values(tmp_path):
+    """A cone of radius 0.1 m 0.5 m from G1's centre and a jammer passing 0.4 m from G2:
+    centre distances as placed, clearances with the radii and d_Safe taken off, as the
+    formation monitor reports them (apf.clearance)."""
+    g1 = (GOAL_R1[0] - R, GOAL_R1[1])
+    g2 = (GOAL_R2[0] - R, GOAL_R2[1])
+    sc = dataclasses.replace(SC, obstacles=((g1[0], g1[1] - 0.5),), obstacle_radius=0.1)
+    store = typestore()
+    n = 200
+    times = 100.0 + np.arange(n) / 50.0
+    jam_y = g2[1] + 0.4 + np.abs(np.linspace(-1.0, 1.0, n))   # closest, 0.4 m, mid-run
+    extra = _pose_msgs(store, "/vrpn_client_node/jammer/pose", times, np.full(n, g2[0]), jam_y)
+    path = str(tmp_path / "o.bag")
+    hand_bag(path, 0.0, extra=extra)
+    res = analyze_bag(path, sc)
+    assert res.min_obstacle_distance["g1"]["obstacle_0"] == pytest.approx(0.5)
+    assert res.min_obstacle_clearance["g1"]["obstacle_0"] == pytest.approx(0.5 - 0.1 - 0.13)
+    assert res.min_obstacle_distance["g2"]["jammer"] == pytest.approx(0.4, abs=0.011)
+    assert res.min_obstacle_clearance["g2"]["jammer"] == pytest.approx(0.4 - 0.13 - 0.13,
+                                                                       abs=0.011)
+    assert "clearance" in json.dumps(res.as_dict())
