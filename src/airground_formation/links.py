@@ -2,6 +2,7 @@
 the relay, and the robot links (TCP) used by the bridge."""
 
 import errno
+import math
 import os
 import select
 import socket
@@ -66,6 +67,11 @@ class MocapReceiver:
         self.sock.close()
 
 
+#: s: an idle link sends a KEEPALIVE this often (the stub closes a link silent for
+#: IDLE_TIMEOUT, 5 s).
+KEEPALIVE_PERIOD = 1.0
+
+
 @dataclass
 class LinkCounters:
     connects: int = 0
@@ -88,7 +94,8 @@ class RobotLink:
 
     def __init__(self, body: str, host: str, port: int, min_backoff: float = 0.1,
                  max_backoff: float = 2.0, stable_after: float = 1.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 keepalive: float = KEEPALIVE_PERIOD) -> None:
         if isinstance(port, bool) or not isinstance(port, int) or not 0 < port <= 65535:
             raise ValueError("port must be 1..65535, got {!r}".format(port))
         if not 0 < min_backoff <= max_backoff:
@@ -96,6 +103,8 @@ class RobotLink:
                 min_backoff, max_backoff))
         self.body = body
         self.addr = (host, port)
+        self.keepalive = keepalive
+        self._last_sent = -math.inf
         self.min_backoff = min_backoff
         self.max_backoff = max_backoff
         self.stable_after = stable_after
@@ -136,6 +145,11 @@ class RobotLink:
                 self._check_closed()
             except OSError:
                 self._drop()
+                return False
+            if now - self._last_sent >= self.keepalive:
+                # an idle link (no commands for a while: the jammer nobody drives) says it
+                # is alive, so that the robot's side does not close it as dead
+                self.send(proto.encode_keepalive(self._next_seq(), now))
             return self.sock is not None
         if self._pending is None:
             if now < self.next_attempt:
@@ -170,6 +184,7 @@ class RobotLink:
             return False
         self.sock = sock
         self.connected_since = now
+        self._last_sent = now
         self.counters.connects += 1
         return True
 
@@ -189,6 +204,7 @@ class RobotLink:
             self._drop()
             return False
         self.counters.frames_sent += 1
+        self._last_sent = self.clock()
         return True
 
     def _check_closed(self) -> None:

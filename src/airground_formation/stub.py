@@ -27,6 +27,9 @@ from airground_formation.stubworld import StubWorld
 LOG = logging.getLogger("airground_formation.stub")
 
 HELLO_TIMEOUT = 2.0
+#: s of wall time without a valid frame after which a link that said HELLO is closed as
+#: dead or idle (the bridge sends a KEEPALIVE every second when it has nothing to say).
+IDLE_TIMEOUT = 5.0
 MAX_CLIENTS = 16
 
 
@@ -41,6 +44,7 @@ class Link:
     frames: int = 0
     bad_payloads: int = 0
     closed: bool = False
+    last_frame: float = 0.0   # wall time of the last valid frame
 
 
 @dataclass
@@ -49,6 +53,7 @@ class ServerCounters:
     links_closed: int = 0
     links_refused: int = 0     # connections beyond MAX_CLIENTS, closed at once
     links_superseded: int = 0  # older links of a body closed when a new one said HELLO
+    links_idle: int = 0        # links closed after IDLE_TIMEOUT without a valid frame
     frames: int = 0
     frames_rejected: int = 0
     unexpected: int = 0
@@ -60,11 +65,13 @@ class StubServer:
 
     def __init__(self, world: StubWorld, host: str = "127.0.0.1", command_port: int = 7410,
                  mocap_addr: Tuple[str, int] = ("127.0.0.1", 7411), rate: float = 1.0,
-                 wall_clock: Callable[[], float] = time.monotonic) -> None:
+                 wall_clock: Callable[[], float] = time.monotonic,
+                 idle_timeout: float = IDLE_TIMEOUT) -> None:
         if not rate > 0:
             raise ValueError("rate must be positive, got {!r}".format(rate))
         self.world = world
         self.rate = rate
+        self.idle_timeout = idle_timeout
         self.mocap_addr = mocap_addr
         self.clock = wall_clock
         self.selector = selectors.DefaultSelector()
@@ -172,6 +179,8 @@ class StubServer:
                 world.drone.command_attitude(msg.roll, msg.pitch, now)
             elif frame.type == proto.FrameType.DRONE_MODE and link.body == "drone":
                 world.drone.command_mode(proto.decode_drone_mode(frame)[1])
+            elif frame.type == proto.FrameType.KEEPALIVE:
+                proto.decode_keepalive(frame)
             else:
                 self.counters.unexpected += 1
                 return
@@ -181,6 +190,7 @@ class StubServer:
             LOG.debug("rejected frame on %s: %s", link.peer, exc)
             return
         link.frames += 1
+        link.last_frame = self.clock()
         self.counters.frames += 1
 
     def _mocap_target(self) -> Optional[Tuple[str, int]]:
@@ -239,6 +249,9 @@ class StubServer:
                 elif link.body is not None and world.link_outage(link.body):
                     self.counters.outage_closes += 1
                     self._close(link, "link outage of {}".format(link.body))
+                elif link.body is not None and now - link.last_frame > self.idle_timeout:
+                    self.counters.links_idle += 1
+                    self._close(link, "no valid frame for {} s".format(self.idle_timeout))
             steps = 0
             while world.time + dt <= target + 1e-12 and steps < 50:
                 steps += 1

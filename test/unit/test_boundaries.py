@@ -627,3 +627,44 @@ def test_a_new_link_for_a_body_supersedes_the_old_one():
             new.close()
         _shutdown(server, thread)
     assert server.counters.links_superseded == 1
+
+
+def test_silent_links_are_closed_but_a_bridge_link_with_nothing_to_say_stays():
+    """Links that said HELLO and then fell silent hold no slot for ever: they are closed
+    after the idle timeout, freeing the stub for valid peers; a RobotLink with no command
+    to send keeps its link alive with KEEPALIVE frames (which do not move the robot)."""
+    world = _world()
+    server = StubServer(world, command_port=0, mocap_addr=("127.0.0.1", 9), rate=1.0,
+                        idle_timeout=0.6)
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    silent = []
+    quiet = RobotLink("g2", "127.0.0.1", server.port, min_backoff=0.05, max_backoff=0.2,
+                      keepalive=0.2)
+    stop = threading.Event()
+
+    def bridge():   # the bridge's poll timer, at 100 Hz
+        while not stop.is_set():
+            quiet.poll()
+            stop.wait(0.01)
+
+    poller = threading.Thread(target=bridge, daemon=True)
+    poller.start()
+    try:
+        _wait_for(lambda: quiet.connected, 5.0, "the quiet link")
+        for k in range(MAX_CLIENTS - 1):
+            sock = _client(server.port)
+            sock.sendall(p.encode_hello(1, FILLERS[k]))
+            silent.append(sock)
+        assert all(_closed_by_peer(sock, 3.0) for sock in silent), "silent links kept"
+        _pause(1.5)   # more than twice the idle timeout, with nothing but keepalives
+        assert quiet.connected and quiet.counters.connects == 1
+        assert server.counters.links_idle == MAX_CLIENTS - 1
+        assert world.unicycles["g2"].x == 1.0   # keepalives never moved G2
+    finally:
+        stop.set()
+        poller.join()
+        for sock in silent:
+            sock.close()
+        quiet.close()
+        _shutdown(server, thread)

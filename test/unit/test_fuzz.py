@@ -408,6 +408,8 @@ PAYLOAD_CASES = {
     "clock": (p.decode_clock, p.FrameType.CLOCK,
               _gen_fixed(8, _valid_clock, lambda rng: struct.pack("<d", -rng.uniform(1e-9, 1e6))),
               _oracle_fixed("<d", lambda v: 0 <= v[0] < p.MAX_STAMP)),
+    "keepalive": (p.decode_keepalive, p.FrameType.KEEPALIVE, _gen_fixed(8, _valid_clock),
+                  _oracle_fixed("<d")),
     "hello": (p.decode_hello, p.FrameType.HELLO, _gen_hello, _oracle_hello),
     "pose": (p.decode_pose, p.FrameType.POSE, _gen_pose, _oracle_pose),
     "status": (p.decode_status, p.FrameType.STATUS, _gen_status, _oracle_status),
