@@ -202,10 +202,6 @@ def _yaw(rows: np.ndarray) -> np.ndarray:
     return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
-#: s of bag time the analysis waits for the jammer's poses (more than a chunk spans).
-JAMMER_LAG = 60.0
-
-
 def _update_min(table: Dict[str, float], key: str, values: np.ndarray) -> None:
     if np.any(np.isfinite(values)):
         table[key] = min(table.get(key, math.inf), float(np.nanmin(values)))
@@ -342,15 +338,16 @@ def analyze_bag(path: str, scenario: Scenario, topics: Optional[Mapping[str, str
             job.drone.append(np.column_stack([rel, rows[:, 2], rows[:, 3]]))
         else:
             job.joins[body].add(np.column_stack([rel, rows[:, 2], rows[:, 3], _yaw(rows)]))
+
+    def on_chunk() -> None:
+        # Every topic of the chunk has been delivered (the jammer's poses may come after
+        # the drone's within a chunk): the drone samples up to both ground robots' newest
+        # pose can be analysed now.
         upto = min(job.joins["g1"].latest, job.joins["g2"].latest)
-        # The jammer's poses of a chunk may come after the drone's: wait for them, but no
-        # more than JAMMER_LAG s of bag time (a jammer that stopped, or none at all).
-        jammer = job.joins["jammer"].latest
-        upto = min(upto, max(jammer, upto - JAMMER_LAG))
         if math.isfinite(upto):
             job.process(upto)
 
-    streams = PoseStreams(path, topics.values(), on_block)
+    streams = PoseStreams(path, topics.values(), on_block, on_chunk)
     try:
         report = streams.read()
         job.process(math.inf)

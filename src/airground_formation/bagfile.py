@@ -163,13 +163,16 @@ class PoseStreams:
     """Reads every PoseStamped of the wanted topics, chunk by chunk.
 
     ``on_block(topic, rows)`` receives [n, 8] arrays (POSE_COLUMNS) in file order;
-    within a chunk the rows of one topic are in record order. Memory is one chunk.
+    within a chunk the rows of one topic are in record order, and ``on_chunk()`` (when
+    given) is called once every topic of a chunk has been delivered. Memory is one chunk.
     """
 
-    def __init__(self, path: str, topics, on_block: Callable[[str, np.ndarray], None]) -> None:
+    def __init__(self, path: str, topics, on_block: Callable[[str, np.ndarray], None],
+                 on_chunk: Optional[Callable[[], None]] = None) -> None:
         self.path = path
         self.topics = set(topics)
         self.on_block = on_block
+        self.on_chunk = on_chunk
         self.connections = {}  # type: Dict[int, Connection]
         self.report = ReadReport()
         self.counts = {}  # type: Dict[str, int]
@@ -194,6 +197,11 @@ class PoseStreams:
                 self.connections[c.conn] = c
 
     def _chunk(self, data: bytes, index: Dict[int, Tuple[np.ndarray, np.ndarray]]) -> None:
+        self._chunk_rows(data, index)
+        if self.on_chunk is not None:
+            self.on_chunk()
+
+    def _chunk_rows(self, data: bytes, index: Dict[int, Tuple[np.ndarray, np.ndarray]]) -> None:
         arr = np.frombuffer(data, dtype=np.uint8)
         view = memoryview(data)
         wanted = {cid for cid, c in self.connections.items() if c.topic in self.topics}

@@ -78,6 +78,7 @@ class LinkCounters:
     frames_sent: int = 0
     send_failures: int = 0
     lookup_failures: int = 0   # connection attempts whose address did not resolve
+    keepalives: int = 0        # KEEPALIVE frames sent on idle links
 
 
 class RobotLink:
@@ -149,7 +150,8 @@ class RobotLink:
             if now - self._last_sent >= self.keepalive:
                 # an idle link (no commands for a while: the jammer nobody drives) says it
                 # is alive, so that the robot's side does not close it as dead
-                self.send(proto.encode_keepalive(self._next_seq(), now))
+                if self.send(proto.encode_keepalive(self._next_seq(), now), keepalive=True):
+                    self.counters.keepalives += 1
             return self.sock is not None
         if self._pending is None:
             if now < self.next_attempt:
@@ -192,7 +194,9 @@ class RobotLink:
         sock, self.sock, self.connected_since = self.sock, None, None
         self._failed(sock)
 
-    def send(self, frame: bytes) -> bool:
+    def send(self, frame: bytes, keepalive: bool = False) -> bool:
+        """Send one frame; False (and the link dropped) when it cannot go whole. Commands
+        count in ``frames_sent``, keepalives in ``keepalives``."""
         if self.sock is None:
             return False
         try:
@@ -203,7 +207,8 @@ class RobotLink:
             self.counters.send_failures += 1
             self._drop()
             return False
-        self.counters.frames_sent += 1
+        if not keepalive:
+            self.counters.frames_sent += 1
         self._last_sent = self.clock()
         return True
 

@@ -42,7 +42,7 @@ class FrameType(enum.IntEnum):
     TWIST = 2        # ground station -> unicycle: f64 stamp, f64 v (m/s), f64 omega (rad/s)
     ATTITUDE = 3     # ground station -> drone: f64 stamp, f64 roll phi, f64 pitch theta (rad)
     DRONE_MODE = 4   # ground station -> drone: f64 stamp, u8 mode (DroneMode)
-    KEEPALIVE = 5    # ground station -> robot: f64 stamp; sent when the link is otherwise idle
+    KEEPALIVE = 5    # ground station -> robot: f64 stamp (sender's monotonic clock); idle links
     POSE = 16        # mocap -> relay: u8 name length + name, f64 stamp, x, y, z, qx, qy, qz, qw
     CLOCK = 17       # stub -> relay: f64 simulated time (s)
     STATUS = 32      # robot -> ground station: u8 name length + name, u8 state, f64 stamp

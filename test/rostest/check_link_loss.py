@@ -52,7 +52,7 @@ class LinkLossTest(unittest.TestCase):
         rospy.loginfo("check_link_loss %s [%.1f, %.1f): moving %.3f m in the last 0.5 s, "
                       "still from %s (%.3f s after the link went), link down reported %d "
                       "times with back-offs %s, back at %s (%.2f s after the robot returned, %d "
-                      "connections), others' "
+                      "connections since the cut, the last one accepted), others' "
                       "reconnects %s, moved %.3f m after, formation held at %s", body, start,
                       end, moving, still, (still or 0.0) - start, len(down),
                       ["{:.1f}".format(b) for b in backoffs], back,
@@ -62,8 +62,9 @@ class LinkLossTest(unittest.TestCase):
         self.assertLessEqual(still - start, watchdog + 0.05, "stopped too late")
         self.assertTrue(down, "the bridge never reported the link down")
         # refused again and again for 2 s, the bridge waits twice as long each time (0.1,
-        # 0.2, 0.4, 0.8, 1.6 s): a handful of connections, not one per 0.1 s poll
-        self.assertTrue(2 <= retries <= 8, "{} connections in the outage".format(retries))
+        # 0.2, 0.4, 0.8, 1.6 s): a handful of refused connections, not one per 0.1 s poll
+        refused = retries - 1  # the last one is the reconnection after the outage
+        self.assertTrue(1 <= refused <= 7, "{} refused connections".format(refused))
         self.assertIsNotNone(back, "the bridge did not reconnect")
         self.assertTrue(all(n == 0 for n in others.values()), "other links dropped")
         self.assertGreater(again, 0.02, "{} did not drive again".format(body))

@@ -659,8 +659,16 @@ def test_silent_links_are_closed_but_a_bridge_link_with_nothing_to_say_stays():
         assert all(_closed_by_peer(sock, 3.0) for sock in silent), "silent links kept"
         _pause(1.5)   # more than twice the idle timeout, with nothing but keepalives
         assert quiet.connected and quiet.counters.connects == 1
+        assert quiet.counters.keepalives >= 5 and quiet.counters.frames_sent == 0
         assert server.counters.links_idle == MAX_CLIENTS - 1
         assert world.unicycles["g2"].x == 1.0   # keepalives never moved G2
+        # the freed slots serve new peers
+        for k in range(MAX_CLIENTS - 1):
+            sock = _client(server.port)
+            sock.sendall(p.encode_hello(1, FILLERS[k]))
+            silent.append(sock)
+        _wait_for(lambda: len(server.links) == MAX_CLIENTS, 5.0, "the new peers")
+        assert server.counters.links_refused == 0
     finally:
         stop.set()
         poller.join()

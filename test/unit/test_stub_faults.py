@@ -79,23 +79,24 @@ def test_link_outage_closes_and_refuses_the_link_then_lets_it_back():
     assert link.counters.connects >= 3
 
 
-def test_an_unresolvable_mocap_destination_is_retried_not_fatal():
+def test_an_unresolvable_mocap_destination_is_retried_not_fatal(monkeypatch):
     """In docker compose the station's name may not resolve before its container starts:
-    the stub keeps simulating and resolves once a second, not on every datagram."""
-    calls = []
+    the stub keeps simulating and looks the name up once a second, not per datagram
+    (about 360 datagrams a second here)."""
+    import socket as socket_module
+    from airground_formation import stub as stub_module
+    lookups = []
+
+    def failing_lookup(*args, **kwargs):
+        lookups.append(args[0])
+        raise socket_module.gaierror(-2, "Name or service not known")
+
+    monkeypatch.setattr(stub_module.socket, "getaddrinfo", failing_lookup)
     world = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig())
-    server = StubServer(world, command_port=0, mocap_addr=("no-such-host.invalid", 7411),
-                        rate=5.0)
-    real = server._mocap_target
-
-    def counting():
-        calls.append(server._next_resolve)
-        return real()
-
-    server._mocap_target = counting
+    server = StubServer(world, command_port=0, mocap_addr=("station", 7411), rate=2.0)
     try:
-        server.run(duration=1.0)
+        server.run(duration=4.0)   # 2 s of wall time
     finally:
         server.close()
-    assert world.time >= 0.99 and server._mocap_resolved is None
-    assert len(set(calls)) <= 2     # resolved at most twice in 0.2 s of wall time
+    assert world.time >= 3.99 and world.mocap.sent > 400
+    assert 2 <= len(lookups) <= 3 and set(lookups) == {"station"}
