@@ -39,7 +39,8 @@ class StampMapper:
     The offset is the smallest (receipt - sender) seen, the transport delay of the
     quickest datagram, so stamps keep the sender's spacing even when datagrams are
     handled in bursts; it follows a changed clock after ``reset_after`` s of larger
-    values (or at once when a datagram arrives "before" it was sent).
+    values, and a smaller offset at once, unless it is smaller by more than ``jump`` s,
+    which the next datagram must confirm (see :meth:`local`).
     """
 
     def __init__(self, reset_after: float = 5.0, jump: float = 0.5) -> None:
@@ -421,7 +422,6 @@ class RelayCore:
         self.use_sender_stamp = use_sender_stamp
         self.unknown = set()  # type: set
         self.unknown_count = 0
-        self.thinned = 0
         self._slot = {}  # type: dict
 
     def pose(self, pose, now: float) -> Optional[Sample]:
@@ -440,7 +440,6 @@ class RelayCore:
             return None
         slot = math.floor(sample.stamp * self.frequency)
         if slot == self._slot.get(pose.name):
-            self.thinned += 1
             return None  # one pose per 1/update_frequency slot
         self._slot[pose.name] = slot
         return sample

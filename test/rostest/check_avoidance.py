@@ -12,7 +12,6 @@ import unittest
 
 import rospy
 import rostest
-from geometry_msgs.msg import PoseStamped
 
 from airground_formation.msg import FormationError, ObstacleDistances
 from airground_formation.scenario import load_scenario
@@ -31,20 +30,7 @@ class AvoidanceTest(unittest.TestCase):
         self.assertTrue(scenario.obstacles, "scenario has no cones")
         offline = simulate(make_setup(scenario, "ideal"))[0]
         lock = threading.Lock()
-        pos = {}
-        state = {"clearance": math.inf, "d12": math.inf, "held": 0.0, "t_bar": None,
-                 "monitor": math.inf, "monitor_msgs": 0, "poses": 0}
-
-        def on_pose(body):
-            def callback(msg):
-                p = msg.pose.position
-                with lock:
-                    pos[body] = (p.x, p.y)
-                    state["poses"] += 1
-                    for ox, oy in scenario.obstacles:
-                        state["clearance"] = min(state["clearance"], math.hypot(
-                            p.x - ox, p.y - oy) - radius - d_safe)
-            return callback
+        state = {"held": 0.0, "t_bar": None, "monitor": math.inf, "monitor_msgs": 0}
 
         def on_error(msg):
             with lock:
@@ -57,13 +43,10 @@ class AvoidanceTest(unittest.TestCase):
                 # the monitor's obstacles include the cones' radius from the scenario
                 state["monitor"] = min(state["monitor"], msg.min_clearance)
 
-        for body in ("g1", "g2"):
-            rospy.Subscriber("/vrpn_client_node/{}/pose".format(body), PoseStamped,
-                             on_pose(body), queue_size=100)
+        log = FleetLog(("g1", "g2"))  # every pose of the ground robots
         rospy.Subscriber("/formation/error", FormationError, on_error, queue_size=50)
         rospy.Subscriber("/formation/obstacle_distances", ObstacleDistances, on_distances,
                          queue_size=50)
-        log = FleetLog(("g1", "g2"))  # G1-G2 over poses of the same mocap sample
         deadline = time.monotonic() + float(rospy.get_param("~wall_timeout", 150.0))
         while time.monotonic() < deadline and not rospy.is_shutdown():
             with lock:
@@ -72,7 +55,12 @@ class AvoidanceTest(unittest.TestCase):
             time.sleep(0.05)
         with lock, log.lock:
             s = dict(state)
-            s["d12"] = log.min_distance("g1", "g2")[0]
+            poses = [(x, y) for b in ("g1", "g2") for _, x, y in log.poses[b]]
+            s["poses"] = len(poses)
+            # centre to cone centre, less the cone's radius and the robot's d_Safe
+            s["clearance"] = min((math.hypot(x - ox, y - oy) - radius - d_safe for x, y in poses
+                                  for ox, oy in scenario.obstacles), default=-math.inf)
+            s["d12"] = log.min_distance("g1", "g2")[0]   # over poses of the same sample
         rospy.loginfo("check_avoidance %s: min cone clearance %.3f m (monitor %.3f), min d12 "
                       "%.3f m, live t_bar %s, offline %s", scenario.name, s["clearance"],
                       s["monitor"], s["d12"], s["t_bar"], offline.t_bar)

@@ -8,13 +8,11 @@ rotation); the phases follow what the robots do, not the script's clock."""
 
 import math
 import sys
-import threading
 import time
 import unittest
 
 import rospy
 import rostest
-from geometry_msgs.msg import PoseStamped
 
 from airground_formation.msg import FormationError
 from faultcheck import FleetLog
@@ -30,17 +28,11 @@ class JammerTest(unittest.TestCase):
         d_safe = float(rospy.get_param("~d_safe", 0.13))
         d_rep = float(rospy.get_param("~d_rep", 0.9))
         moved = float(rospy.get_param("~moved", 0.10))
-        lock = threading.Lock()
-        pos = {}
         s = {"phase": 0, "times": [], "broken_near_g2": False, "g2_away": 0.0, "g1_moved": 0.0,
              "p0": None, "j0": None}
-        log = FleetLog(("g1", "g2", "jammer"))   # every pose, for the distances
-
-        def on_pose(body):
-            def callback(msg):
-                with lock:
-                    pos[body] = (msg.pose.position.x, msg.pose.position.y)
-            return callback
+        log = FleetLog(("g1", "g2", "jammer"))   # every pose
+        lock = log.lock
+        pos = {}   # the newest position of each body, read from the log under its lock
 
         def dist(a, b):
             return math.hypot(pos[a][0] - pos[b][0], pos[a][1] - pos[b][1])
@@ -53,6 +45,9 @@ class JammerTest(unittest.TestCase):
         def on_error(msg):
             t = msg.header.stamp.to_sec()
             with lock:
+                for body, poses in log.poses.items():
+                    if poses:
+                        pos[body] = poses[-1][1:]
                 if len(pos) < 3:
                     return
                 held = msg.held_for >= hold
@@ -79,9 +74,6 @@ class JammerTest(unittest.TestCase):
                     if dist("jammer", "g1") > d_rep + 0.1:
                         advance(t)
 
-        for body in ("jammer", "g1", "g2"):
-            rospy.Subscriber("/vrpn_client_node/{}/pose".format(body), PoseStamped,
-                             on_pose(body), queue_size=1)
         rospy.Subscriber("/formation/error", FormationError, on_error, queue_size=50)
         deadline = time.monotonic() + float(rospy.get_param("~wall_timeout", 150.0))
         while time.monotonic() < deadline and not rospy.is_shutdown():
@@ -89,7 +81,7 @@ class JammerTest(unittest.TestCase):
                 if s["phase"] >= len(PHASES):
                     break
             time.sleep(0.05)
-        with lock, log.lock:
+        with lock:
             r = dict(s)
             # over poses of the same mocap sample, so that a late callback cannot fake them
             r["min_d12"], r["d12_at"] = log.min_distance("g1", "g2")

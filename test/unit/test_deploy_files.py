@@ -447,16 +447,6 @@ BROKEN_COMPOSE = {
 }
 
 
-@pytest.mark.parametrize("case", sorted(BROKEN_COMPOSE))
-def test_compose_check_catches(root, tmp_path, case):
-    """Each broken copy of docker/compose.yaml is reported, with the right reason."""
-    data = copy.deepcopy(_load(os.path.join(root, COMPOSE)))
-    mutate, expected = BROKEN_COMPOSE[case]
-    mutate(data)
-    problems = _compose_problems(_load(_dump(data, str(tmp_path / "compose.yaml"))), root)
-    assert any(expected in p for p in problems), problems
-
-
 # --- reading the workflow --------------------------------------------------------------------
 
 DOCKER_OPTIONS_WITH_VALUE = {"-e", "--env", "-v", "--volume", "-w", "--workdir", "-u", "--user",
@@ -579,11 +569,19 @@ BROKEN_WORKFLOW = {
 }
 
 
-@pytest.mark.parametrize("case", sorted(BROKEN_WORKFLOW))
-def test_workflow_check_catches(root, tmp_path, case):
-    """Each broken copy of the workflow is reported, with the right reason."""
-    data = copy.deepcopy(_load(os.path.join(root, WORKFLOW)))
-    mutate, expected = BROKEN_WORKFLOW[case]
+#: what each checker reads: (file, its broken copies, the checker)
+CHECKERS = {"compose": (COMPOSE, BROKEN_COMPOSE, _compose_problems),
+            "workflow": (WORKFLOW, BROKEN_WORKFLOW, _workflow_problems)}
+
+
+@pytest.mark.parametrize("kind,case", [(k, c) for k in sorted(CHECKERS)
+                                       for c in sorted(CHECKERS[k][1])])
+def test_check_catches(root, tmp_path, kind, case):
+    """Each broken copy of docker/compose.yaml or the workflow is reported, with the
+    right reason."""
+    name, broken, problems_of = CHECKERS[kind]
+    data = copy.deepcopy(_load(os.path.join(root, name)))
+    mutate, expected = broken[case]
     mutate(data)
-    problems = _workflow_problems(_load(_dump(data, str(tmp_path / "ci.yml"))), root)
+    problems = problems_of(_load(_dump(data, str(tmp_path / os.path.basename(name)))), root)
     assert any(expected in p for p in problems), problems
