@@ -5,6 +5,7 @@ from setuptools import setup
 from catkin_pkg.python_setup import generate_distutils_setup
 
 setup(**generate_distutils_setup(
-    packages=["airground_formation"],
+    packages=["airground_formation"] + ["airground_formation." + layer for layer in (
+        "analysis", "cli", "core", "jammer", "ros", "station", "study", "stub", "synthesis")],
     package_dir={"": "src"},
 ))

@@ -64,8 +64,8 @@ def main() -> int:
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--keep", metavar="DIR", help="write the bags there and keep them")
     args = parser.parse_args()
-    from airground_formation.analysis import analyze_bag
-    from airground_formation.scenario import load_scenario
+    from airground_formation.analysis.bag_analysis import analyze_bag
+    from airground_formation.study.scenario import load_scenario
     scenario = load_scenario("triangle_top")
     folder = args.keep or tempfile.mkdtemp(prefix="bench_analyze_")
     big = os.path.join(folder, "poses_{:g}min.bag".format(args.minutes))

@@ -24,8 +24,8 @@ def main() -> int:
     configs = ["gains_simulation.yaml", "gains_experiment.yaml"]
     env = dict(os.environ, PYTHONPATH=os.path.join(ROOT, "src"))
     print("bench_gains: {} runs each, median (min-max) wall time".format(args.repeat))
-    from airground_formation.gains import load_gains_config
-    from airground_formation.synthesis import synthesize_gains
+    from airground_formation.synthesis.gains import load_gains_config
+    from airground_formation.synthesis.lmi import synthesize_gains
     ok = True
     for cfg in configs:
         path = os.path.join(ROOT, "config", cfg)

@@ -23,8 +23,8 @@ sys.path.insert(0, os.path.join(ROOT, "src"))
 PLAIN = """
 import sys, time
 sys.path.insert(0, {src!r})
-from airground_formation.scenario import load_scenario
-from airground_formation.simulation import make_setup, simulate
+from airground_formation.study.scenario import load_scenario
+from airground_formation.study.simulation import make_setup, simulate
 setup = make_setup(load_scenario({name!r}), "ideal")
 t0 = time.perf_counter()
 simulate(setup)
@@ -37,9 +37,9 @@ def main() -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenario", default="triangle_top")
     args = parser.parse_args()
-    from airground_formation import compiled
-    from airground_formation.scenario import load_scenario
-    from airground_formation.simulation import make_setup, plain_python_kernel, simulate
+    from airground_formation.core import compiled
+    from airground_formation.study.scenario import load_scenario
+    from airground_formation.study.simulation import make_setup, plain_python_kernel, simulate
     sc = load_scenario(args.scenario)
     ideal = make_setup(sc, "ideal")
     disturbed = make_setup(sc, "disturbed")

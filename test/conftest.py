@@ -20,11 +20,11 @@ def root():
 
 @pytest.fixture(scope="session")
 def sim_config():
-    from airground_formation.gains import load_gains_config
+    from airground_formation.synthesis.gains import load_gains_config
     return load_gains_config(os.path.join(CONFIG, "gains_simulation.yaml"))
 
 
 @pytest.fixture(scope="session")
 def exp_config():
-    from airground_formation.gains import load_gains_config
+    from airground_formation.synthesis.gains import load_gains_config
     return load_gains_config(os.path.join(CONFIG, "gains_experiment.yaml"))

@@ -12,8 +12,8 @@ import xmlrpc.client
 
 import pytest
 
-from airground_formation.analysis import analyze_bag
-from airground_formation.scenario import load_scenario
+from airground_formation.analysis.bag_analysis import analyze_bag
+from airground_formation.study.scenario import load_scenario
 
 
 def _free_port():

@@ -8,9 +8,9 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from airground_formation.analysis import analyze_bag
-from airground_formation.scenario import load_scenario
-from airground_formation.simulation import make_setup, simulate
+from airground_formation.analysis.bag_analysis import analyze_bag
+from airground_formation.study.scenario import load_scenario
+from airground_formation.study.simulation import make_setup, simulate
 
 ROSTESTS = ("formation_triangle_top.test", "formation_line_segment.test",
             "formation_triangle_right.test", "faster_than_real_time.test",

@@ -14,8 +14,8 @@ import rospy
 import rostest
 
 from airground_formation.msg import FormationError, ObstacleDistances
-from airground_formation.scenario import load_scenario
-from airground_formation.simulation import make_setup, simulate
+from airground_formation.study.scenario import load_scenario
+from airground_formation.study.simulation import make_setup, simulate
 from faultcheck import FleetLog
 
 

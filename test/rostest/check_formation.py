@@ -13,8 +13,8 @@ import rostest
 from rosgraph_msgs.msg import Clock
 
 from airground_formation.msg import FormationError
-from airground_formation.scenario import load_scenario
-from airground_formation.simulation import make_setup, simulate
+from airground_formation.study.scenario import load_scenario
+from airground_formation.study.simulation import make_setup, simulate
 
 
 class FormationTest(unittest.TestCase):

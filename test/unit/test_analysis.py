@@ -8,11 +8,11 @@ import struct
 import numpy as np
 import pytest
 
-from airground_formation.analysis import BagError, analyze_bag, load_topic_map
-from airground_formation.bags import (pose_stamped, typestore, write_messages,
+from airground_formation.analysis.bag_analysis import BagError, analyze_bag, load_topic_map
+from airground_formation.study.bags import (pose_stamped, typestore, write_messages,
                                       write_simulation_bag, yaw_quaternion)
-from airground_formation.scenario import load_scenario
-from airground_formation.simulation import make_setup, simulate
+from airground_formation.study.scenario import load_scenario
+from airground_formation.study.simulation import make_setup, simulate
 
 from test_cli_gains import run
 
@@ -238,8 +238,8 @@ def test_cli_json_csv_and_several_bags(sim_bag, root, tmp_path):
 
 
 def test_streaming_accumulators_equal_the_whole_series():
-    from airground_formation.analysis import StreamIntervals, intervals
-    from airground_formation.settling import SettledStretch, settling_time
+    from airground_formation.analysis.bag_analysis import StreamIntervals, intervals
+    from airground_formation.core.settling import SettledStretch, settling_time
     rng = np.random.default_rng(11)
     for trial in range(300):
         n = int(rng.integers(1, 60))

@@ -8,10 +8,10 @@ import subprocess
 import numpy as np
 import pytest
 
-from airground_formation.bags import (ATTITUDE_TOPIC, ERROR_TOPIC, POSE_TOPIC, SIM_EPOCH,
+from airground_formation.study.bags import (ATTITUDE_TOPIC, ERROR_TOPIC, POSE_TOPIC, SIM_EPOCH,
                                       typestore, write_simulation_bag)
-from airground_formation.scenario import load_scenario
-from airground_formation.simulation import make_setup, simulate
+from airground_formation.study.scenario import load_scenario
+from airground_formation.study.simulation import make_setup, simulate
 
 
 @pytest.fixture(scope="module")

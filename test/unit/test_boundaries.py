@@ -24,11 +24,11 @@ import zlib
 
 import pytest
 
-from airground_formation import protocol as p
-from airground_formation.links import MocapReceiver, RobotLink
-from airground_formation.station import PoseFilter, PoseLimits
-from airground_formation.stub import HELLO_TIMEOUT, MAX_CLIENTS, StubServer
-from airground_formation.stubworld import StubConfig, StubWorld
+from airground_formation.station import protocol as p
+from airground_formation.station.links import MocapReceiver, RobotLink
+from airground_formation.station.tracking import PoseFilter, PoseLimits
+from airground_formation.stub.server import HELLO_TIMEOUT, MAX_CLIENTS, StubServer
+from airground_formation.stub.world import StubConfig, StubWorld
 
 
 WATCHDOG = 0.5  # s: a valid peer's robot is stopped when its commands lapse this long

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from airground_formation.gains import load_controller_gains
+from airground_formation.synthesis.gains import load_controller_gains
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from airground_formation import control, models
-from airground_formation import error_system as es
+from airground_formation.core import control, models
+from airground_formation.core import error_system as es
 
 TARGET = control.FormationTarget(1.0, 2.0, 0.5, -0.3, -0.6, 0.0)
 LIMITS = control.GroundLimits()

@@ -30,9 +30,9 @@ import zlib
 
 import pytest
 
-from airground_formation import protocol as p
-from airground_formation.links import MocapReceiver
-from airground_formation.station import PoseFilter, PoseLimits
+from airground_formation.station import protocol as p
+from airground_formation.station.links import MocapReceiver
+from airground_formation.station.tracking import PoseFilter, PoseLimits
 
 N = 100000
 TYPES = list(p.FrameType)
@@ -611,7 +611,7 @@ def test_relay_core_never_raises_and_publishes_only_sane_poses(sender_stamp):
     huge stamps, jumps, out-of-arena positions, bad quaternions) through the relay's logic:
     nothing raises, and every pose it would publish is finite, inside the arena, stamped
     within what a ROS time holds, and no faster than the body's limit."""
-    from airground_formation.station import RelayCore
+    from airground_formation.station.relay import RelayCore
     limits = PoseLimits()
     core = RelayCore(["drone", "g1", "g2"], limits, 120.0, use_sender_stamp=sender_stamp)
     rng = random.Random("relay-{}".format(sender_stamp))

@@ -1,14 +1,14 @@
-"""The scripted jammer (jammer.py) and the monitor's obstacle distances, without ROS."""
+"""The scripted jammer (jammer/script.py) and the monitor's obstacle distances, without ROS."""
 
 import math
 
 import pytest
 
-from airground_formation import models
+from airground_formation.core import models
 from airground_formation.errors import ConfigError
-from airground_formation.jammer import JammerLeg, JammerLimits, JammerScript, parse_path
-from airground_formation.scenario import load_scenario
-from airground_formation.station import obstacle_distances
+from airground_formation.jammer.script import JammerLeg, JammerLimits, JammerScript, parse_path
+from airground_formation.study.scenario import load_scenario
+from airground_formation.station.monitor import obstacle_distances
 
 
 def drive(script, pose, robots, t0, t1, dt=0.02):

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from airground_formation import apf, models
-from airground_formation import error_system as es
-from airground_formation.settling import settling_index, settling_time
+from airground_formation.core import apf, models
+from airground_formation.core import error_system as es
+from airground_formation.core.settling import settling_index, settling_time
 
 R = 0.18
 

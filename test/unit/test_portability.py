@@ -8,16 +8,16 @@ import subprocess
 
 import pytest
 
-from airground_formation.scenario import load_scenario
-from airground_formation.simulation import make_setup, simulate
+from airground_formation.study.scenario import load_scenario
+from airground_formation.study.simulation import make_setup, simulate
 
 SYSTEM_PYTHON = "/usr/bin/python3"
 
 SCRIPT = """
 import json, sys
-from airground_formation import compiled
-from airground_formation.scenario import load_scenario
-from airground_formation.simulation import make_setup, simulate
+from airground_formation.core import compiled
+from airground_formation.study.scenario import load_scenario
+from airground_formation.study.simulation import make_setup, simulate
 import numpy
 sc = load_scenario("line_segment")
 out = {"numba": compiled.ENABLED, "numpy": numpy.__version__, "runs": []}

@@ -6,7 +6,7 @@ import zlib
 
 import pytest
 
-from airground_formation import protocol as p
+from airground_formation.station import protocol as p
 
 
 def test_round_trips():

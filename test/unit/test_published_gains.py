@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from airground_formation.synthesis import closed_loop_eigenvalues, evaluate_gains, optimal_cost
+from airground_formation.synthesis.lmi import closed_loop_eigenvalues, evaluate_gains, optimal_cost
 
 # (32) and (41): eigenvalue, multiplicity.
 PAPER_32 = [(0.6985, 2), (0.7572, 2), (0.8066, 2), (0.9988, 2)]

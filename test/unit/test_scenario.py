@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from airground_formation.errors import ConfigError
-from airground_formation.scenario import load_scenario, parse_scenario
+from airground_formation.study.scenario import load_scenario, parse_scenario
 
 GOOD = {
     "name": "t", "duration": 60.0, "epsilon": 0.1,

@@ -9,9 +9,10 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from airground_formation import cli, links, protocol
-from airground_formation.stub import StubServer
-from airground_formation.stubworld import StubConfig, StubWorld
+from airground_formation import cli
+from airground_formation.station import links, protocol
+from airground_formation.stub.server import StubServer
+from airground_formation.stub.world import StubConfig, StubWorld
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SOURCES = [os.path.join(d, f) for d in (os.path.join(ROOT, "src", "airground_formation"),)
@@ -84,11 +85,14 @@ def test_servers_bind_loopback_by_default():
 
 
 def test_nodes_and_launch_files_default_to_loopback():
-    with open(os.path.join(ROOT, "src", "airground_formation", "ros_adapter.py"),
-              encoding="utf-8") as handle:
-        text = handle.read()
+    ros_dir = os.path.join(ROOT, "src", "airground_formation", "ros")
+    text = ""
+    for name in sorted(os.listdir(ros_dir)):
+        if name.endswith(".py"):
+            with open(os.path.join(ros_dir, name), encoding="utf-8") as handle:
+                text += handle.read()
     for name in ("bind", "host"):
-        defaults = re.findall(r'_param\("{}", "([^"]*)"\)'.format(name), text)
+        defaults = re.findall(r'params\.param\("{}", "([^"]*)"\)'.format(name), text)
         assert defaults and all(d == "127.0.0.1" for d in defaults), (name, defaults)
     for launch in ("sim.launch", "lab.launch"):
         root = ET.parse(os.path.join(ROOT, "launch", launch)).getroot()

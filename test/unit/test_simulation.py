@@ -5,10 +5,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from airground_formation import error_system as es
-from airground_formation.scenario import load_scenario, parse_scenario
-from airground_formation.simulation import (make_setup, plain_python_kernel, simulate)
-from airground_formation.study import stationary_error_std
+from airground_formation.core import error_system as es
+from airground_formation.study.scenario import load_scenario, parse_scenario
+from airground_formation.study.simulation import (make_setup, plain_python_kernel, simulate)
+from airground_formation.study.reproduction import stationary_error_std
 
 SHAPES = ("triangle_top", "line_segment", "triangle_right")
 

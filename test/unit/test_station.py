@@ -7,16 +7,17 @@ import threading
 
 import pytest
 
-from airground_formation import protocol as p
-from airground_formation.control import GroundLimits
-from airground_formation.gains import load_controller_gains
-from airground_formation.links import MocapReceiver, RobotLink
-from airground_formation.scenario import load_scenario
-from airground_formation.station import (DroneControllerCore, FormationMonitorCore,
-                                         GroundControllerCore, PoseFilter, PoseLimits,
-                                         VelocityEstimator, yaw_from_quaternion)
-from airground_formation.stub import StubServer
-from airground_formation.stubworld import StubConfig, StubWorld, quaternion
+from airground_formation.station import protocol as p
+from airground_formation.core.control import GroundLimits
+from airground_formation.synthesis.gains import load_controller_gains
+from airground_formation.station.links import MocapReceiver, RobotLink
+from airground_formation.study.scenario import load_scenario
+from airground_formation.station.controllers import DroneControllerCore, GroundControllerCore
+from airground_formation.station.monitor import FormationMonitorCore
+from airground_formation.station.tracking import (PoseFilter, PoseLimits, VelocityEstimator,
+                                                  yaw_from_quaternion)
+from airground_formation.stub.server import StubServer
+from airground_formation.stub.world import StubConfig, StubWorld, quaternion
 
 LIMITS = PoseLimits()
 Q0 = (0.0, 0.0, 0.0, 1.0)
@@ -66,7 +67,7 @@ def test_pose_limits_refuse_bad_values(kwargs, name):
 
 
 def test_stamp_mapper_keeps_the_sender_spacing_and_ignores_non_finite_stamps():
-    from airground_formation.station import StampMapper
+    from airground_formation.station.tracking import StampMapper
     m = StampMapper()
     # sender clock 100 s behind, transport delay 5 ms, with one late datagram
     assert m.local(0.0, 100.005) == pytest.approx(100.005)
@@ -84,7 +85,7 @@ def test_stamp_mapper_keeps_the_sender_spacing_and_ignores_non_finite_stamps():
 
 
 def test_pose_filter_rejects_stamps_a_ros_time_cannot_hold_and_future_poses_are_not_fresh():
-    from airground_formation.station import TrackedBody
+    from airground_formation.station.tracking import TrackedBody
     f = PoseFilter(LIMITS)
     assert f.accept(-5.0, 0.0, 0.0, 0.0, *Q0) is None
     assert f.accept(5e9, 0.0, 0.0, 0.0, *Q0) is None
@@ -423,7 +424,7 @@ def test_mocap_datagrams_reach_the_receiver():
 def test_stub_and_cores_reach_formation_without_ros(setup):
     """The stub's physics (attitude lag, full drone model, 2 ms steps) closed by the node
     cores at 50 Hz: the formation forms, t-bar within 10 % of the offline study."""
-    from airground_formation.simulation import make_setup, simulate
+    from airground_formation.study.simulation import make_setup, simulate
     sc, gains = setup
     world = StubWorld({"drone": sc.drone_start, "g1": sc.g1_start, "g2": sc.g2_start},
                       StubConfig())

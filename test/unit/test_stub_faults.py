@@ -7,9 +7,9 @@ import threading
 import pytest
 
 from airground_formation import cli
-from airground_formation.links import RobotLink
-from airground_formation.stub import StubServer
-from airground_formation.stubworld import StubConfig, StubWorld, corrupt_pose
+from airground_formation.station.links import RobotLink
+from airground_formation.stub.server import StubServer
+from airground_formation.stub.world import StubConfig, StubWorld, corrupt_pose
 
 
 @pytest.mark.parametrize("argv,message", [
@@ -84,7 +84,7 @@ def test_an_unresolvable_mocap_destination_is_retried_not_fatal(monkeypatch):
     the stub keeps simulating and looks the name up once a second, not per datagram
     (about 360 datagrams a second here)."""
     import socket as socket_module
-    from airground_formation import stub as stub_module
+    from airground_formation.stub import server as stub_module
     lookups = []
 
     def failing_lookup(*args, **kwargs):

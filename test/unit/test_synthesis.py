@@ -8,8 +8,8 @@ import pytest
 import yaml
 
 from airground_formation.errors import ConfigError, SynthesisError
-from airground_formation.gains import parse_gains_config
-from airground_formation.synthesis import (closed_loop_eigenvalues, cost_matrices,
+from airground_formation.synthesis.gains import parse_gains_config
+from airground_formation.synthesis.lmi import (closed_loop_eigenvalues, cost_matrices,
                                            jury_disc_margins, optimal_gain, synthesize_gains,
                                            worst_case_cost)
 

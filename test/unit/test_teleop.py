@@ -2,7 +2,7 @@
 
 import pytest
 
-from airground_formation.teleop import JoyTeleop, KeyboardTeleop
+from airground_formation.jammer.teleop import JoyTeleop, KeyboardTeleop
 
 
 def test_keyboard_layout_scaling_and_timeout():

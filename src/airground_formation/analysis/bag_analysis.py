@@ -1,6 +1,6 @@
 """Formation errors, t-bar and collisions from a bag of the live system or the study.
 
-No ROS needed: :mod:`airground_formation.bagfile` reads the poses chunk by chunk (and
+No ROS needed: :mod:`airground_formation.analysis.bagfile` reads the poses chunk by chunk (and
 recovers what it can from unindexed or truncated bags). The six errors of (33) are
 formed at every drone pose from the newest pose of each ground robot, with the library's
 own error functions, batch by batch as the chunks arrive. Memory is a chunk, the
@@ -17,11 +17,11 @@ from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 
-from airground_formation import apf, control, models
-from airground_formation.bagfile import BagFormatError, PoseStreams, ReadReport
+from airground_formation.core import apf, control, models
+from airground_formation.analysis.bagfile import BagFormatError, PoseStreams, ReadReport
 from airground_formation.errors import AirGroundError, ConfigError
-from airground_formation.scenario import Scenario
-from airground_formation.settling import SettledStretch, within
+from airground_formation.study.scenario import Scenario
+from airground_formation.core.settling import SettledStretch, within
 from airground_formation.validation import check_keys, load_yaml_mapping
 
 DEFAULT_TOPICS = {body: "/vrpn_client_node/{}/pose".format(body)

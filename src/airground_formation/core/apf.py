@@ -3,12 +3,12 @@
 Forces act between the points R ahead of the unicycles (and obstacle
 positions). G1 has priority (hypothesis e): only obstacles push G1; G2 is
 pushed by G1 and by the obstacles. Functions are elementwise on components
-(floats or arrays), as in :mod:`airground_formation.models`.
+(floats or arrays), as in :mod:`airground_formation.core.models`.
 """
 
 import numpy as np
 
-from airground_formation.compiled import elementwise
+from airground_formation.core.compiled import elementwise
 
 #: Distances (m) are evaluated no closer than this, so a force is always finite.
 #: Two points closer than this get a force of at most the magnitude there; two

@@ -8,7 +8,7 @@ Each agent uses only what hypotheses (a)-(e) give it:
 * both unicycles, the obstacles near them (d), with G1's priority over G2 (e).
 
 Positions are in the world frame {I} (ENU); the drone errors are formed in the
-FL-AIR frame {F} as (9) prescribes. Like :mod:`airground_formation.models`,
+FL-AIR frame {F} as (9) prescribes. Like :mod:`airground_formation.core.models`,
 every function is elementwise on components (floats or arrays) so that the
 controller nodes, the bag analysis and the compiled offline study share them.
 """
@@ -17,9 +17,8 @@ from typing import NamedTuple, Tuple
 
 import numpy as np
 
-from airground_formation import apf, models
-from airground_formation.compiled import elementwise
-from airground_formation.gains import ControllerGains
+from airground_formation.core import apf, models
+from airground_formation.core.compiled import elementwise
 
 
 class FormationTarget(NamedTuple):
@@ -44,10 +43,12 @@ class GroundLimits(NamedTuple):
     mass: float = 1.4          # kg, JetBot, (27)
 
 
-def drone_feedback_matrix(gains: ControllerGains) -> np.ndarray:
+def drone_feedback_matrix(gains) -> np.ndarray:
     """G = K_A C_A restricted to the drone's errors: u_A = G [e_Ax, de_Ax, e_Ay, de_Ay].
 
-    (24) with z_A = C_A e of (16a), or z'_A = C'_A e of (35).
+    (24) with z_A = C_A e of (16a), or z'_A = C'_A e of (35). ``gains`` is a
+    :class:`airground_formation.synthesis.gains.ControllerGains` (its ``k_a`` and
+    ``model``); the core does not import the synthesis layer.
     """
     return np.ascontiguousarray(gains.k_a @ gains.model.drone_measurement_matrix()[:, :4])
 

@@ -4,7 +4,7 @@ Every function is elementwise: it takes components (x, y, theta, ...) as floats
 or NumPy arrays of one shape and returns a tuple of the same, using only NumPy
 ufuncs. The same functions therefore serve a controller node (floats), the
 bag analysis (arrays over time) and the offline study, which compiles them with
-numba where it is installed (:mod:`airground_formation.simulation`). SI units,
+numba where it is installed (:mod:`airground_formation.study.simulation`). SI units,
 angles in rad.
 
 Frames: the Optitrack world frame {I} is ENU (REP 103), z up. The drone's
@@ -15,7 +15,7 @@ whose horizontal axes are swapped with respect to {I}: x^F = y^I, y^F = x^I
 
 import numpy as np
 
-from airground_formation.compiled import elementwise
+from airground_formation.core.compiled import elementwise
 
 #: Gravity used by the paper, m/s^2.
 GRAVITY = 9.81

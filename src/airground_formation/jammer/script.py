@@ -19,14 +19,14 @@ the (v, omega) of :meth:`JammerScript.command` on /jammer/cmd_vel, like a teleop
 The law is that of the ground robots, with its own R (``JammerLimits.r``): the point R
 ahead of the centre (2) is moved with a saturated proportional velocity u = k (p* - p),
 turned into (v, omega) by the inverse feedback linearisation and the limits of Section 4
-(:func:`~airground_formation.models.unicycle_command`).
+(:func:`~airground_formation.core.models.unicycle_command`).
 """
 
 import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Optional, Sequence, Tuple
 
-from airground_formation import models
+from airground_formation.core import models
 from airground_formation.errors import ConfigError
 from airground_formation.validation import check_keys, finite_float, finite_vector
 

@@ -10,7 +10,7 @@ import time
 from dataclasses import dataclass
 from typing import Callable, List, Optional, Union
 
-from airground_formation import protocol as proto
+from airground_formation.station import protocol as proto
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""The stub process: :class:`~airground_formation.stubworld.StubWorld` behind sockets.
+"""The stub process: :class:`~airground_formation.stub.world.StubWorld` behind sockets.
 
 * TCP server (default 127.0.0.1:7410): one link per robot. A client sends HELLO with
   the robot's name (``drone``, ``g1``, ``g2``, ``jammer``) within 2 s, then TWIST frames
@@ -21,10 +21,10 @@ import time
 from dataclasses import dataclass, field
 from typing import Callable, Dict, Optional, Tuple
 
-from airground_formation import protocol as proto
-from airground_formation.stubworld import StubWorld
+from airground_formation.station import protocol as proto
+from airground_formation.stub.world import StubWorld
 
-LOG = logging.getLogger("airground_formation.stub")
+LOG = logging.getLogger("airground_formation.stub.server")
 
 HELLO_TIMEOUT = 2.0
 #: s of wall time without a valid frame after which a link that said HELLO is closed as

@@ -1,6 +1,6 @@
 """The physics of the stub that stands in for FL-AIR, the JetBot drivers and Optitrack.
 
-ROS-free and I/O-free: :mod:`airground_formation.stub` wraps it in sockets.
+ROS-free and I/O-free: :mod:`airground_formation.stub.server` wraps it in sockets.
 
 * Drone (FL-AIR): an inner attitude loop (first-order lag, tilt limits) tracking the
   commanded roll and pitch (phi, theta) of the paper's convention, the Z-controller (4)
@@ -24,8 +24,8 @@ from typing import Deque, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from airground_formation import models
-from airground_formation.protocol import DroneMode, Pose
+from airground_formation.core import models
+from airground_formation.station.protocol import DroneMode, Pose
 
 
 @dataclass(frozen=True)
@@ -245,7 +245,7 @@ class StubWorld:
                 continue
             if name == "drone":
                 x, y, z, yaw = self.drone.pose()
-                # The drone's tilt in REP 103 terms: pitched by phi, rolled by theta (bags.py).
+                # The drone's tilt in REP 103 terms: pitched by phi, rolled by theta (study/bags.py).
                 roll, pitch = self.drone.theta, self.drone.phi
             else:
                 x, y, z, yaw = self.unicycles[name].pose()

@@ -18,9 +18,9 @@ from typing import Dict, Iterator, List, Tuple
 
 import numpy as np
 
-from airground_formation.settling import SettledStretch
+from airground_formation.core.settling import SettledStretch
 
-MSG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..",
+MSG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..", "..",
                                         "msg"))
 CUSTOM_TYPES = ("AttitudeCommand", "FormationError", "LinkStatus", "MocapStatus", "ObstacleArray",
                 "ObstacleDistances")

@@ -67,7 +67,7 @@ def plot_formation(path: str, target, r: float, drone_xy: np.ndarray, g1_pose: n
     solid black and the final ones in dotted black; obstacles as red squares.
     ``drone_xy``: [N, 2]; ``g1_pose``, ``g2_pose``: [N, 3] (x, y, theta).
     """
-    from airground_formation.models import point_ahead
+    from airground_formation.core.models import point_ahead
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 6.0))
     colors = {"drone": "tab:red", "g1": "tab:blue", "g2": "tab:green"}

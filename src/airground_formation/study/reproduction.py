@@ -7,8 +7,8 @@ from typing import Optional
 
 import numpy as np
 
-from airground_formation.scenario import load_scenario
-from airground_formation.simulation import (MODES, RunResult, SimulationSetup, batch_summary,
+from airground_formation.study.scenario import load_scenario
+from airground_formation.study.simulation import (MODES, RunResult, SimulationSetup, batch_summary,
                                             make_setup, simulate)
 
 #: The paper's t-bar (s) of Section 4; None where the formation was not reached.
@@ -48,7 +48,7 @@ class Progress:
 
 def plot_run(path: str, setup: SimulationSetup, result: RunResult, title: str = "") -> None:
     """Figure of one run (with series), as Figs. 6-8."""
-    from airground_formation.plotting import plot_formation
+    from airground_formation.study.figures import plot_formation
     traj = result.trajectory
     collision_at = None
     if result.first_collision_time is not None:
@@ -232,7 +232,7 @@ def write_reproduction(path: str, figures_dir: Optional[str], runs: int = 200, s
     table = reproduction_table(runs, seed, figures_dir, doc_dir, progress=progress)
     setup = make_setup(load_scenario("triangle_top"), "disturbed")
     std = stationary_error_std(setup)
-    from airground_formation.error_system import STATE_NAMES
+    from airground_formation.core.error_system import STATE_NAMES
     std_table = "| " + " | ".join(STATE_NAMES) + " |\n|" + "---|" * len(STATE_NAMES) + "\n| " + \
         " | ".join("{:.4f}".format(x) for x in std) + " |"
     text = (DOC_INTRO + table + DOC_DISTURBED.format(std_table=std_table, seed=seed)

@@ -13,7 +13,7 @@ Schema (README, "Scenario files")::
     obstacles: []            # static obstacles, [[x, y], ...]
     gains: gains_simulation.yaml   # optional, relative to config/ (or absolute)
     jammer: {start: [x, y, theta]} # optional: a fourth robot, an obstacle driven by a person
-                                   # (and an optional scripted path: see jammer.py)
+                                   # (and an optional scripted path: see jammer/script.py)
     obstacle_radius: 0.1           # optional: physical radius of the static obstacles (m)
 
 Unknown keys, missing keys, wrong lengths and non-finite numbers are
@@ -26,13 +26,13 @@ from typing import Any, Mapping, Optional, Tuple
 
 import numpy as np
 
-from airground_formation.control import FormationTarget
+from airground_formation.core.control import FormationTarget
 from airground_formation.errors import ConfigError
-from airground_formation.jammer import JammerLeg, parse_path
+from airground_formation.jammer.script import JammerLeg, parse_path
 from airground_formation.validation import check_keys, finite_float, finite_vector, load_yaml_mapping
 
 #: The package's config/ folder, where scenario names and relative gain paths resolve.
-CONFIG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..",
+CONFIG_DIR = os.path.normpath(os.path.join(os.path.dirname(os.path.realpath(__file__)), "..", "..", "..",
                                            "config"))
 SCENARIO_DIR = os.path.join(CONFIG_DIR, "scenarios")
 DEFAULT_GAINS = "gains_simulation.yaml"

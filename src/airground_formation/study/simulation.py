@@ -9,7 +9,7 @@ the disturbance d(k) of (15) added to u before the FL inverse, from one seeded
 generator per run.
 
 The per-step loop (:func:`_run_kernel`) calls the same control-law functions
-the controller nodes call (:mod:`airground_formation.control`); with numba
+the controller nodes call (:mod:`airground_formation.core.control`); with numba
 installed it is compiled together with them, otherwise it runs as Python.
 Batches are processed in chunks of runs, so memory does not grow with the
 number of runs when trajectories are not asked for.
@@ -21,13 +21,13 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from airground_formation import control, models
-from airground_formation.compiled import elementwise, python_version_of
-from airground_formation.control import GroundLimits
+from airground_formation.core import control, models
+from airground_formation.core.compiled import elementwise, python_version_of
+from airground_formation.core.control import GroundLimits
 from airground_formation.errors import ConfigError
-from airground_formation.gains import ControllerGains, load_controller_gains
-from airground_formation.scenario import Scenario
-from airground_formation.settling import settling_index
+from airground_formation.synthesis.gains import ControllerGains, load_controller_gains
+from airground_formation.study.scenario import Scenario
+from airground_formation.core.settling import settling_index
 
 MODES = ("ideal", "no_apf", "disturbed")
 

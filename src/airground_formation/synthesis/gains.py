@@ -18,7 +18,7 @@ from typing import Any, Dict, Mapping, Optional
 import numpy as np
 import yaml
 
-from airground_formation import error_system as es
+from airground_formation.core import error_system as es
 from airground_formation.errors import ConfigError
 from airground_formation.validation import (check_keys, finite_float, finite_matrix,
                                             load_yaml_mapping, weight_matrix)
@@ -90,7 +90,7 @@ class ControllerGains:
 
 @dataclass(frozen=True)
 class SynthesisOptions:
-    """Options of the gain-selection rule (see :mod:`airground_formation.synthesis`)."""
+    """Options of the gain-selection rule (see :mod:`airground_formation.synthesis.lmi`)."""
 
     cost_tolerance: float = 1e-5
     decay_margin: float = 1e-3

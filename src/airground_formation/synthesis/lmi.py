@@ -41,9 +41,9 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from airground_formation import error_system as es
+from airground_formation.core import error_system as es
 from airground_formation.errors import SynthesisError
-from airground_formation.gains import ControllerGains, FormationModel, GainsConfig
+from airground_formation.synthesis.gains import ControllerGains, FormationModel, GainsConfig
 
 #: Index sets of the closed-loop diagonal blocks, and the input acting on each
 #: drone axis: roll phi (input 0) on the y^F axis, pitch theta (input 1) on x^F.

@@ -1,0 +1,127 @@
+"""``simulate``: the offline study of Section 4, one run or a Monte Carlo batch."""
+
+import argparse
+import json
+
+from airground_formation.cli.common import check_plot_path, display_path, seconds_or_dash
+from airground_formation.errors import AirGroundError
+
+SIMULATE_EPILOG = """\
+modes (Section 4 of the paper):
+  ideal      APF on, no disturbance
+  no_apf     no repulsion; when the centres of G1 and G2 come within 2 d_Safe both ground
+             robots halt for the rest of the run
+  disturbed  APF on, d(k) ~ N(0, variance I_6) added to u (variance 0.1 unless --variance)
+A collision (centres within 2 d_Safe = 0.26 m) is reported in every mode.
+
+--runs N simulates the seeds SEED..SEED+N-1 as one batch and prints each run and a summary
+(t-bar mean, median, 95th percentile; runs with a collision; runs that never settled).
+--bag and --plot take a single run (the series of a batch are not kept).
+
+examples:
+  %(prog)s --scenario triangle_top
+  %(prog)s --scenario line_segment --mode no_apf --plot line_no_apf.png
+  %(prog)s --scenario triangle_right --mode disturbed --runs 1000 --json
+  %(prog)s --scenario my_scenario.yaml --gains my_gains.yaml --bag run.bag
+"""
+
+
+def _run_text(setup, res) -> str:
+    from airground_formation.study.simulation import ERROR_COLUMNS
+
+    def t(v):
+        return "never" if v is None else "{:.2f} s".format(v)
+    lines = ["  t_bar = {}  (t_bar_1 = {}, t_bar_2 = {}; eps = {:.2f} m)".format(
+        t(res.t_bar), t(res.t_bar_1), t(res.t_bar_2), setup.scenario.epsilon),
+        "  formation reached: {}".format("yes" if res.formation_reached else "no"),
+        "  collision: {}; min centre distance G1-G2 = {:.3f} m (limit 2 d_Safe = {:.2f} m)".format(
+            "at {:.2f} s".format(res.first_collision_time) if res.collided else "none",
+            res.min_center_distance_12, 2 * setup.params.d_safe),
+        "  final errors (m): " + ", ".join("{} {:+.4f}".format(n, e) for n, e in
+                                           zip(ERROR_COLUMNS, res.final_errors))]
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from airground_formation.study.reproduction import Progress, plot_run
+    from airground_formation.study.scenario import load_scenario
+    from airground_formation.study.simulation import batch_summary, make_setup, simulate
+    check_plot_path(args.plot)
+    if args.runs < 1:
+        raise AirGroundError("--runs must be at least 1, got {}".format(args.runs))
+    if args.runs > 1 and (args.bag or args.plot):
+        raise AirGroundError("--bag and --plot take a single run; drop --runs")
+    scenario = load_scenario(args.scenario)
+    setup = make_setup(scenario, args.mode, gains_path=args.gains,
+                       disturbance_variance=args.variance)
+    if args.full_drone:
+        from dataclasses import replace
+        setup = replace(setup, full_drone_model=True)
+    seeds = list(range(args.seed, args.seed + args.runs))
+    progress = Progress("simulate") if args.runs >= 50 and not args.quiet else None
+    keep = args.runs == 1 and bool(args.bag or args.plot)
+    results = simulate(setup, seeds=seeds, keep_series=keep, progress=progress)
+    if args.bag:
+        from airground_formation.study.bags import write_simulation_bag
+        counts = write_simulation_bag(args.bag, results[0], 2 * setup.params.d_safe,
+                                      scenario.epsilon)
+    if args.plot:
+        plot_run(args.plot, setup, results[0])
+    header = "scenario {} ({}), mode {}, gains {}".format(
+        scenario.name, display_path(scenario.source), setup.mode,
+        display_path(args.gains or scenario.gains_path))
+    if args.runs == 1:
+        if args.json:
+            print(json.dumps(results[0].as_dict()))
+        else:
+            print(header)
+            print(_run_text(setup, results[0]))
+    else:
+        summary = batch_summary(results)
+        if args.json:
+            print(json.dumps({"scenario": scenario.name, "mode": setup.mode,
+                              "runs": [r.as_dict() for r in results], "summary": summary}))
+        else:
+            print(header)
+            print("  {:>8} {:>10} {:>10} {:>10} {:>9}".format("seed", "t_bar", "t_bar_1",
+                                                             "t_bar_2", "collided"))
+            for r in results:
+                print("  {:>8} {:>10} {:>10} {:>10} {:>9}".format(
+                    r.seed, *["-" if v is None else "{:.2f}".format(v)
+                              for v in (r.t_bar, r.t_bar_1, r.t_bar_2)],
+                    "yes" if r.collided else "no"))
+            print("  summary: {runs} runs, t_bar mean {m}, median {md}, p95 {p}; {c} with a "
+                  "collision; {n} never settled".format(
+                      runs=summary["runs"], c=summary["collided"], n=summary["never_settled"],
+                      m=seconds_or_dash(summary["t_bar_mean"]), md=seconds_or_dash(summary["t_bar_median"]),
+                      p=seconds_or_dash(summary["t_bar_p95"])))
+    if not args.json:
+        if args.bag:
+            print("  bag written to {} ({} messages)".format(args.bag, sum(counts.values())))
+        if args.plot:
+            print("  figure written to {}".format(args.plot))
+    return 0
+
+
+def register(sub) -> None:
+    """Add this command's parser to the dispatcher's subparsers."""
+    sim = sub.add_parser("simulate", help="offline study of Section 4: one run or a batch",
+                         description="Simulate a scenario in closed loop (design.md section 3).",
+                         epilog=SIMULATE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sim.add_argument("--scenario", required=True, metavar="NAME|FILE",
+                     help="a shipped scenario (triangle_top, line_segment, triangle_right) or a file")
+    sim.add_argument("--mode", choices=("ideal", "no_apf", "disturbed"), default="ideal",
+                     help="ideal (default), no_apf or disturbed")
+    sim.add_argument("--seed", type=int, default=0, help="seed of the disturbance (0)")
+    sim.add_argument("--runs", type=int, default=1, metavar="N", help="runs of seeds SEED.. (1)")
+    sim.add_argument("--variance", type=float, default=None, metavar="V",
+                     help="variance of each channel of d(k) in disturbed mode (0.1)")
+    sim.add_argument("--gains", metavar="FILE",
+                     help="gains file from 'gains --out' (default: the scenario's, published)")
+    sim.add_argument("--full-drone", action="store_true",
+                     help="drone model (3)-(4) with the Z-controller instead of (5)")
+    sim.add_argument("--json", action="store_true", help="print JSON on stdout")
+    sim.add_argument("--bag", metavar="OUT.bag", help="write a ROS 1 bag of the run")
+    sim.add_argument("--plot", metavar="OUT.png", help="draw the trajectories (Figs. 6-8)")
+    sim.add_argument("--quiet", action="store_true", help="no progress bar")
+    sim.set_defaults(func=run)

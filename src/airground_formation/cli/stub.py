@@ -1,0 +1,121 @@
+"""``stub``: the stand-in for FL-AIR, the JetBot drivers and Optitrack (not a ROS node)."""
+
+import argparse
+import math
+
+from airground_formation.errors import AirGroundError
+
+
+def _blackout(text: str):
+    try:
+        body, t0, t1 = text.split(":")
+        return body, float(t0), float(t1)
+    except ValueError:
+        raise argparse.ArgumentTypeError("expected BODY:START:END, got {!r}".format(text)) from None
+
+
+def _bad_poses(text: str):
+    from airground_formation.stub.world import BAD_POSE_KINDS
+    try:
+        body, t0, t1, kind = text.split(":")
+        window = body, float(t0), float(t1), kind
+    except ValueError:
+        raise argparse.ArgumentTypeError("expected BODY:START:END:KIND, got {!r}".format(
+            text)) from None
+    if kind not in BAD_POSE_KINDS:
+        raise argparse.ArgumentTypeError("KIND must be one of {}, got {!r}".format(
+            ", ".join(BAD_POSE_KINDS), kind))
+    return window
+
+
+def run(args: argparse.Namespace) -> int:
+    import logging
+
+    from airground_formation.stub.server import StubServer, install_signal_handlers
+    from airground_formation.stub.world import StubConfig, StubWorld
+    from airground_formation.study.scenario import load_scenario
+    logging.basicConfig(level=getattr(logging, args.log_level), format="stub: %(message)s")
+    scenario = load_scenario(args.scenario)
+    checks = (("--rate", args.rate, args.rate > 0), ("--mocap-rate", args.mocap_rate,
+                                                     0 < args.mocap_rate <= 1000),
+              ("--noise", args.noise, 0 <= args.noise <= 1), ("--latency", args.latency,
+                                                             0 <= args.latency <= 1),
+              ("--dropout", args.dropout, 0 <= args.dropout < 1),
+              ("--watchdog", args.watchdog, args.watchdog > 0))
+    for flag, value, ok in checks:
+        if not (ok and math.isfinite(value)):
+            raise AirGroundError("{} out of range: {}".format(flag, value))
+    starts = {"drone": scenario.drone_start, "g1": scenario.g1_start, "g2": scenario.g2_start}
+    if scenario.jammer_start is not None:
+        starts["jammer"] = scenario.jammer_start
+    for flag, windows in (("--blackout", args.blackout), ("--bad-poses", args.bad_poses),
+                          ("--link-outage", args.link_outage)):
+        for window in windows:
+            if window[0] not in starts:
+                raise AirGroundError("{}: no body {!r} in scenario {} (bodies: {})".format(
+                    flag, window[0], scenario.name, ", ".join(sorted(starts))))
+            if not (math.isfinite(window[1]) and math.isfinite(window[2])
+                    and 0 <= window[1] < window[2]):
+                raise AirGroundError("{}: need 0 <= START < END, got {}:{}".format(
+                    flag, window[1], window[2]))
+    config = StubConfig(mocap_rate=args.mocap_rate, mocap_noise=args.noise,
+                        mocap_latency=args.latency, mocap_dropout=args.dropout,
+                        blackouts=tuple(args.blackout), bad_poses=tuple(args.bad_poses),
+                        link_outages=tuple(args.link_outage), watchdog=args.watchdog,
+                        seed=args.seed)
+    world = StubWorld(starts, config)
+    try:
+        server = StubServer(world, host=args.host, command_port=args.command_port,
+                            mocap_addr=(args.mocap_host, args.mocap_port), rate=args.rate)
+    except OSError as exc:
+        raise AirGroundError("cannot listen on {}:{}: {}".format(args.host, args.command_port,
+                                                                exc)) from None
+    install_signal_handlers(server)
+    print("stub: scenario {}, commands on tcp {}:{}, mocap to udp {}:{}, rate x{}".format(
+        scenario.name, args.host, server.port, args.mocap_host, args.mocap_port, args.rate),
+        flush=True)
+    try:
+        server.run(duration=args.duration)
+    finally:
+        c = server.counters
+        print("stub: stopped at t = {:.2f} s; links {} opened, {} closed ({} by outages); "
+              "frames {} used, {} rejected, {} unexpected; mocap {} sent, {} dropped, {} "
+              "blacked out, {} corrupted; watchdog stops {}".format(
+                  world.time, c.links_opened, c.links_closed, c.outage_closes, c.frames,
+                  c.frames_rejected, c.unexpected, world.mocap.sent, world.mocap.dropped,
+                  world.mocap.blacked_out, world.mocap.corrupted,
+                  sum(u.watchdog_stops for u in world.unicycles.values())), flush=True)
+        server.close()
+    return 0
+
+
+def register(sub) -> None:
+    """Add this command's parser to the dispatcher's subparsers."""
+    stub = sub.add_parser("stub", help="stand-in for FL-AIR, the JetBot drivers and Optitrack",
+                          description="Simulate the drone, the robots and the mocap behind the "
+                                      "sockets the real ones use (docs/protocol.md). Not a ROS "
+                                      "node.")
+    stub.add_argument("--scenario", required=True, metavar="NAME|FILE", help="start poses")
+    stub.add_argument("--host", default="127.0.0.1", help="address of the command server")
+    stub.add_argument("--command-port", type=int, default=7410, help="TCP port (7410)")
+    stub.add_argument("--mocap-host", default="127.0.0.1", help="where mocap datagrams go")
+    stub.add_argument("--mocap-port", type=int, default=7411, help="UDP port (7411)")
+    stub.add_argument("--rate", type=float, default=1.0, help="real-time factor (1.0)")
+    stub.add_argument("--duration", type=float, default=None, help="simulated seconds, then stop")
+    stub.add_argument("--mocap-rate", type=float, default=120.0, help="Hz (120)")
+    stub.add_argument("--noise", type=float, default=0.0002, help="mocap position noise, m (2e-4)")
+    stub.add_argument("--latency", type=float, default=0.0, help="mocap latency, s (0)")
+    stub.add_argument("--dropout", type=float, default=0.0, help="probability a sample is lost")
+    stub.add_argument("--blackout", type=_blackout, action="append", default=[],
+                      metavar="BODY:START:END", help="no mocap for BODY between two sim times")
+    stub.add_argument("--bad-poses", type=_bad_poses, action="append", default=[],
+                      metavar="BODY:START:END:KIND",
+                      help="send bad poses of BODY between two sim times; KIND nan, inf, arena "
+                           "(50 m out) or jump (2 m off)")
+    stub.add_argument("--link-outage", type=_blackout, action="append", default=[],
+                      metavar="BODY:START:END",
+                      help="close BODY's command link at START and refuse it until END")
+    stub.add_argument("--watchdog", type=float, default=0.25, help="command watchdog, s (0.25)")
+    stub.add_argument("--seed", type=int, default=0, help="seed of the mocap noise (0)")
+    stub.add_argument("--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING"))
+    stub.set_defaults(func=run)

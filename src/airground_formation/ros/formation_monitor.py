@@ -1,0 +1,153 @@
+"""The formation_monitor node: errors, t-bar (33), distances, collisions and rviz markers."""
+
+import math
+import threading
+
+import rospy
+from geometry_msgs.msg import Point, PoseStamped
+from std_msgs.msg import Bool
+from visualization_msgs.msg import Marker, MarkerArray
+
+from airground_formation.msg import (AttitudeCommand, FormationError, ObstacleArray,
+                                     ObstacleDistances)
+from airground_formation.ros import params
+from airground_formation.station.monitor import FormationMonitorCore, obstacle_distances
+from airground_formation.study.figures import desired_points
+
+
+def _markers(scenario, now):
+    arr = MarkerArray()
+    a, r1, r2 = desired_points(scenario.target)
+    line = Marker()
+    line.header.frame_id, line.header.stamp = "world", now
+    line.ns, line.id, line.type, line.action = "desired", 0, Marker.LINE_STRIP, Marker.ADD
+    line.scale.x = 0.02
+    line.color.r = line.color.g = line.color.b = 0.0
+    line.color.a = 1.0
+    line.pose.orientation.w = 1.0
+    line.points = [Point(x=p[0], y=p[1], z=0.0) for p in (a, r1, r2)]
+    arr.markers.append(line)
+    for i, (p, rgb) in enumerate(((a, (1, 0, 0)), (r1, (0, 0, 1)), (r2, (0, 0.6, 0)))):
+        m = Marker()
+        m.header.frame_id, m.header.stamp = "world", now
+        m.ns, m.id, m.type, m.action = "goals", i, Marker.SPHERE, Marker.ADD
+        m.pose.position.x, m.pose.position.y = p
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = 0.12
+        m.color.r, m.color.g, m.color.b = rgb
+        m.color.a = 0.8
+        arr.markers.append(m)
+    for i, (x, y) in enumerate(scenario.obstacles):
+        m = Marker()
+        m.header.frame_id, m.header.stamp = "world", now
+        m.ns, m.id, m.type, m.action = "obstacles", i, Marker.CUBE, Marker.ADD
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = x, y, 0.1
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = 0.2
+        m.color.r, m.color.a = 1.0, 0.8
+        arr.markers.append(m)
+    return arr
+
+
+def main() -> None:
+    """The six errors, distances, collisions and t-bar as it evolves on /formation/error;
+    each ground robot's distance to each obstacle of /obstacles on
+    /formation/obstacle_distances; rviz markers on /formation/markers. With ~hold_time > 0 it ends the launch (when the
+    launch marks it required) once the formation has held that long, and with ~duration > 0
+    after that many seconds."""
+    rospy.init_node("formation_monitor")
+    try:
+        scenario, gains = params.scenario_and_gains()
+    except Exception as exc:
+        params.fatal("formation_monitor", exc)
+    epsilon = params.number("epsilon", scenario.epsilon, positive=True)
+    d_safe = params.number("d_safe", 0.13, positive=True)
+    core = FormationMonitorCore(scenario.target, gains.model.r, epsilon, d_safe=d_safe,
+                                pose_limits=params.pose_limits(),
+                                max_gap=params.number("max_gap", 0.5, positive=True))
+    lock = threading.Lock()
+    for body in ("drone", "g1", "g2"):
+        rospy.Subscriber(params.POSE_TOPIC.format(body), PoseStamped,
+                         params.tracker_callback(core.bodies[body], lock), queue_size=1)
+    pub = rospy.Publisher("/formation/error", FormationError, queue_size=10)
+    obstacles = {"msg": None}
+    distance_pub = rospy.Publisher("/formation/obstacle_distances", ObstacleDistances,
+                                   queue_size=10)
+
+    def on_obstacles(msg):
+        obstacles["msg"] = msg
+
+    rospy.Subscriber("/obstacles", ObstacleArray, on_obstacles, queue_size=1)
+
+    def publish_distances(sample, stamp):
+        """From the same poses as the errors; a dynamic obstacle (the jammer) of an
+        /obstacles message older than 0.5 s is left out, the static cones stay."""
+        seen = obstacles["msg"]
+        if seen is None:
+            return
+        fresh = sample.stamp - seen.header.stamp.to_sec() <= 0.5
+        kept = [(p, r) for p, r, d in zip(seen.positions, seen.radii, seen.dynamic)
+                if fresh or not d]
+        if not kept:
+            return
+        table = obstacle_distances(sample.centres, [(p.x, p.y, r) for p, r in kept], d_safe)
+        msg = ObstacleDistances()
+        msg.header.stamp, msg.header.frame_id = stamp, "world"
+        msg.robots = list(table.robots)
+        msg.obstacles, msg.radii = [p for p, _ in kept], [r for _, r in kept]
+        msg.distances = [d for row in table.distances for d in row]
+        msg.min_clearance = table.min_clearance
+        distance_pub.publish(msg)
+
+    halt_pub = rospy.Publisher("/formation/halt", Bool, queue_size=1, latch=True)
+    halt_on_collision = params.choice("mode", "ideal", ("ideal", "no_apf")) == "no_apf"
+
+    def on_command(_msg):
+        with lock:
+            core.engage(rospy.get_time())
+
+    rospy.Subscriber("/drone/cmd_attitude", AttitudeCommand, on_command, queue_size=1)
+    markers = rospy.Publisher("/formation/markers", MarkerArray, queue_size=1, latch=True)
+    hold_time = params.number("hold_time", 0.0, nonnegative=True)
+    duration = params.number("duration", 0.0, nonnegative=True)
+    state = {"start": None, "collisions": 0, "reported": False, "last_markers": -1e9}
+
+    def finish(reason):
+        if not state["reported"]:
+            state["reported"] = True
+            rospy.loginfo("formation_monitor: %s; collisions %d", reason, core.collisions)
+            rospy.signal_shutdown(reason)
+
+    def tick(_event):
+        now = rospy.get_time()
+        with lock:
+            sample = core.sample(now)
+        if state["start"] is None and sample is not None:
+            state["start"] = now
+        if sample is not None:
+            msg = FormationError()
+            msg.header.stamp = rospy.Time.from_sec(now)
+            msg.header.frame_id = "world"
+            (msg.e_ax, msg.e_ay, msg.e_da1x, msg.e_da1y, msg.e_d12x, msg.e_d12y) = sample.errors
+            msg.center_distance_12 = sample.center_distance_12
+            msg.collision = sample.collision
+            msg.t_bar = math.nan if sample.t_bar is None else sample.t_bar
+            msg.held_for = sample.held_for
+            pub.publish(msg)
+            publish_distances(sample, msg.header.stamp)
+            if sample.collision and halt_on_collision and not state.get("halted"):
+                state["halted"] = True
+                rospy.logwarn("formation_monitor: collision at %.2f s: halting the ground robots "
+                              "(mode no_apf)", now)
+                halt_pub.publish(Bool(data=True))
+            if hold_time > 0 and sample.held_for >= hold_time:
+                finish("formation held for {:.1f} s, t_bar {:.2f} s".format(sample.held_for,
+                                                                            sample.t_bar))
+        if now - state["last_markers"] >= 1.0 or now < state["last_markers"]:
+            state["last_markers"] = now
+            markers.publish(_markers(scenario, rospy.Time.now()))
+        if duration > 0 and state["start"] is not None and now - state["start"] >= duration:
+            finish("duration of {:.1f} s reached".format(duration))
+
+    params.timer(gains.model.dt, tick)
+    rospy.spin()

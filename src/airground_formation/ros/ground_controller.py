@@ -1,0 +1,70 @@
+"""The ground_controller node (g1 or g2): the FL law (2), (24) with the APF (26)-(28)
+on ``/<role>/cmd_vel``."""
+
+import threading
+
+import rospy
+from geometry_msgs.msg import PoseStamped, Twist
+from std_msgs.msg import Bool
+
+from airground_formation.core.control import GroundLimits
+from airground_formation.msg import ObstacleArray
+from airground_formation.ros import params
+from airground_formation.station.controllers import GroundControllerCore
+
+
+def main() -> None:
+    """One unicycle (~role g1 or g2) at 1/dt on /<role>/cmd_vel; zero when an input is stale."""
+    rospy.init_node("ground_controller")
+    role = params.param("role", "g1")
+    try:
+        scenario, gains = params.scenario_and_gains()
+        limits = GroundLimits(r=gains.model.r, v_max=params.number("v_max", 0.5, positive=True),
+                              omega_max=params.number("omega_max", 0.5, positive=True),
+                              k_rep=params.number("k_rep", 700.0, nonnegative=True),
+                              d_rep=params.number("d_rep", 5.0 * gains.model.r, positive=True),
+                              mass=params.number("mass", 1.4, positive=True))
+        mode = params.param("mode", "ideal")
+        if mode not in ("ideal", "no_apf"):
+            raise ValueError("~mode must be ideal or no_apf, got {!r}".format(mode))
+        if role not in ("g1", "g2"):
+            raise ValueError("~role must be g1 or g2, got {!r}".format(role))
+        core = GroundControllerCore(role, gains, scenario.target, limits, params.pose_limits(),
+                                    apf_enabled=mode != "no_apf")
+        core.set_obstacles(scenario.obstacles, 0.0, static=True)  # cones: from the scenario
+    except Exception as exc:
+        params.fatal("ground_controller", exc)
+    lock = threading.Lock()
+    reference = "drone" if role == "g1" else "g1"
+    pub = rospy.Publisher("/{}/cmd_vel".format(role), Twist, queue_size=1)
+    rospy.Subscriber(params.POSE_TOPIC.format(role), PoseStamped, params.tracker_callback(core.own, lock),
+                     queue_size=1)
+    rospy.Subscriber(params.POSE_TOPIC.format(reference), PoseStamped,
+                     params.tracker_callback(core.reference, lock), queue_size=1)
+
+    def on_obstacles(msg):
+        # static cones come from the scenario itself, so a late obstacles node cannot hide them
+        dynamic = [(p.x, p.y) for p, d in zip(msg.positions, msg.dynamic) if d]
+        with lock:
+            core.set_obstacles(dynamic, msg.header.stamp.to_sec(), static=False)
+
+    def on_halt(msg):
+        if msg.data and not core.halted:
+            rospy.logwarn("%s: halted by the formation monitor (collision, mode no_apf)", role)
+        with lock:
+            core.halted = core.halted or msg.data
+
+    rospy.Subscriber("/obstacles", ObstacleArray, on_obstacles, queue_size=1)
+    rospy.Subscriber("/formation/halt", Bool, on_halt, queue_size=1)
+
+    def tick(_event):
+        with lock:
+            v, w, ok = core.step(rospy.get_time())
+        if not ok:
+            rospy.logwarn_throttle(2.0, "%s: input pose stale, stopping", role)
+        msg = Twist()
+        msg.linear.x, msg.angular.z = v, w
+        pub.publish(msg)
+
+    params.timer(gains.model.dt, tick)
+    rospy.spin()

@@ -1,0 +1,101 @@
+"""The tcp_bridge node: robot commands from ROS topics onto the TCP links of docs/protocol.md."""
+
+import threading
+
+import rospy
+from geometry_msgs.msg import Twist
+from std_msgs.msg import Empty
+
+from airground_formation.errors import ConfigError
+from airground_formation.msg import AttitudeCommand, LinkStatus
+from airground_formation.ros import params
+from airground_formation.station import protocol
+from airground_formation.station.links import RobotLink
+from airground_formation.validation import peer_address
+
+
+def main() -> None:
+    """Command topics in, protocol frames to the robots (or the stub) out, one TCP link per
+    robot, reconnecting with back-off; /bridge/<body>/status (LinkStatus) at 2 Hz."""
+    rospy.init_node("tcp_bridge")
+    host, port = params.param("host", "127.0.0.1"), params.port("port", 7410)
+    bodies = params.bodies(["drone", "g1", "g2"])
+    # ~peers: {body: "host:port"} for robots on their own hosts (a lab); else host:port.
+    peers = params.param("peers", {}) or {}
+    if not isinstance(peers, dict):
+        params.fatal(rospy.get_name(), ConfigError("~peers", "must be a mapping body: host:port, got "
+                                             "{!r}".format(peers)))
+    addresses = {}
+    for body in bodies:
+        try:
+            addresses[body] = peer_address(peers.get(body, "{}:{}".format(host, port)),
+                                           "~peers/" + body, host)
+        except ConfigError as exc:
+            params.fatal(rospy.get_name(), exc)
+    backoff = (params.number("min_backoff", 0.1, positive=True),
+               params.number("max_backoff", 2.0, positive=True))
+    try:
+        links = {b: RobotLink(b, addresses[b][0], addresses[b][1], min_backoff=backoff[0],
+                              max_backoff=backoff[1]) for b in bodies}
+    except ValueError as exc:
+        params.fatal(rospy.get_name(), ConfigError("~min_backoff/~max_backoff", str(exc)))
+    locks = {b: threading.Lock() for b in bodies}
+
+    def twist_callback(body):
+        def callback(msg):
+            with locks[body]:
+                links[body].send_twist(rospy.get_time(), msg.linear.x, msg.angular.z)
+        return callback
+
+    def mode_callback(mode):
+        def callback(_msg):
+            with locks["drone"]:
+                links["drone"].send_mode(rospy.get_time(), mode)
+        return callback
+
+    for body in bodies:
+        if body == "drone":
+            def on_attitude(msg):
+                with locks["drone"]:
+                    links["drone"].send_attitude(rospy.get_time(), msg.roll, msg.pitch)
+            rospy.Subscriber("/drone/cmd_attitude", AttitudeCommand, on_attitude, queue_size=1)
+            for topic, mode in (("takeoff", protocol.DroneMode.TAKE_OFF),
+                                ("land", protocol.DroneMode.LAND),
+                                ("emergency", protocol.DroneMode.EMERGENCY)):
+                rospy.Subscriber("/drone/" + topic, Empty, mode_callback(mode), queue_size=1)
+        else:
+            rospy.Subscriber("/{}/cmd_vel".format(body), Twist, twist_callback(body), queue_size=1)
+    status_pubs = {b: rospy.Publisher("/bridge/{}/status".format(b), LinkStatus, queue_size=1)
+                   for b in bodies}
+    was_connected = {b: False for b in bodies}
+
+    def poll(_event):
+        for body, link in links.items():
+            with locks[body]:
+                up = link.poll()
+            if up != was_connected[body]:
+                (rospy.loginfo if up else rospy.logwarn)("tcp_bridge: %s link %s", body,
+                                                         "up" if up else "down")
+                was_connected[body] = up
+
+    def status(_event):
+        for body, link in links.items():
+            msg = LinkStatus()
+            msg.header.stamp = rospy.Time.now()
+            msg.body, msg.peer = body, "{}:{}".format(*addresses[body])
+            msg.connected = link.connected
+            msg.reconnects = max(0, link.counters.connects - 1)
+            msg.frames_sent = link.counters.frames_sent
+            msg.send_failures = link.counters.send_failures
+            msg.backoff = 0.0 if link.connected else link.backoff
+            status_pubs[body].publish(msg)
+
+    params.timer(0.05, poll)
+    params.timer(0.5, status)
+    def close_links():
+        for body, link in links.items():
+            with locks[body]:  # not while a poll is opening a socket
+                link.close()
+
+    rospy.on_shutdown(close_links)
+    rospy.spin()

@@ -1,0 +1,35 @@
+"""The teleop_joy node: the jammer driven from a joystick (sensor_msgs/Joy)."""
+
+
+import rospy
+from geometry_msgs.msg import Twist
+
+from airground_formation.ros import params
+
+
+def main() -> None:
+    """The jammer from a joystick: sensor_msgs/Joy in (the joy driver), Twist out while the
+    enable (dead-man) button is held, one zero Twist when it is released."""
+    from sensor_msgs.msg import Joy
+
+    from airground_formation.jammer.teleop import JoyTeleop
+    rospy.init_node("teleop_joy")
+    try:
+        core = JoyTeleop(enable_button=params.index("enable_button", 0),
+                         axis_linear=params.index("axis_linear", 1),
+                         axis_angular=params.index("axis_angular", 0),
+                         scale_linear=params.number("scale_linear", 0.5),
+                         scale_angular=params.number("scale_angular", 0.5))
+    except ValueError as exc:
+        params.fatal("teleop_joy", exc)
+    pub = rospy.Publisher(params.param("topic", "/jammer/cmd_vel"), Twist, queue_size=1)
+
+    def on_joy(msg):
+        cmd = core.joy(msg.axes, msg.buttons)
+        if cmd is not None:
+            out = Twist()
+            out.linear.x, out.angular.z = cmd
+            pub.publish(out)
+
+    rospy.Subscriber("/joy", Joy, on_joy, queue_size=1)
+    rospy.spin()

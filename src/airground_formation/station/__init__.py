@@ -1,0 +1,13 @@
+"""The ground station without ROS: what each node does between its topics, and its sockets.
+
+* :mod:`.tracking`     pose intake: stamps, the pose filter, velocity estimation
+* :mod:`.relay`        the mocap relay's per-datagram logic
+* :mod:`.controllers`  the drone and ground controllers' logic
+* :mod:`.monitor`      the formation monitor's logic
+* :mod:`.links`        the socket ends: the mocap receiver and the robots' TCP links
+* :mod:`.protocol`     the wire protocol of docs/protocol.md
+
+Imports rule: ``core``, ``synthesis``, ``errors``, ``validation``; NumPy and the standard
+library. Never rospy (the ROS layer, :mod:`airground_formation.ros`, wires these to
+topics), and nothing of the study, stub, analysis, ros or cli layers.
+"""

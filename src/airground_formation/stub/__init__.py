@@ -1,0 +1,8 @@
+"""The stub: the world behind the sockets, standing in for FL-AIR, the JetBots and Optitrack.
+
+* :mod:`.world`   the drone with its inner loops, the unicycles, the mocap stream and faults
+* :mod:`.server`  the command server (TCP) and the mocap sender (UDP) around the world
+
+Imports rule: ``core``, ``station.protocol`` (the wire it speaks), ``errors``,
+``validation``; NumPy and the standard library. It is not a ROS node: never rospy.
+"""
