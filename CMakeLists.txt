@@ -20,6 +20,7 @@ add_message_files(
   MocapStatus.msg
   ObstacleArray.msg
   ObstacleDistances.msg
+  FormationState.msg
 )
 
 generate_messages(
@@ -38,6 +39,7 @@ catkin_package(
 catkin_install_python(PROGRAMS
   nodes/drone_controller
   nodes/formation_monitor
+  nodes/formation_supervisor
   nodes/ground_controller
   nodes/jammer_script
   nodes/mocap_relay
@@ -70,4 +72,6 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/rostest/fault_bad_poses.test)
   add_rostest(test/rostest/fault_link_loss.test)
   add_rostest(test/rostest/fault_respawn.test)
+  add_rostest(test/rostest/start_skew_estop.test)
+  add_rostest(test/rostest/start_no_barrier.test)
 endif()

@@ -21,8 +21,20 @@
   <arg name="jammer" default="false" doc="the scenario has a jammer robot: bridge its /jammer/cmd_vel"/>
   <arg name="jammer_script" default="false" doc="drive the jammer along the scenario's jammer.path (needs jammer:=true)"/>
   <arg name="update_frequency" default="120" doc="relay: publish each body at most this often (Hz of sim time)"/>
+  <arg name="auto_start" default="true" doc="start as soon as every agent is ready; false: wait for 'rosservice call /formation/start'"/>
+  <arg name="start_barrier" default="true" doc="false: controllers command at once, without waiting for the start (tests only)"/>
+  <arg name="stop_drone" default="hover" doc="what the drone does on /formation/stop: hover or land"/>
+  <arg name="delay_drone" default="0" doc="seconds by which the drone controller's process start is delayed (tests)"/>
+  <arg name="delay_g1" default="0" doc="seconds by which G1's controller's process start is delayed (tests)"/>
+  <arg name="delay_g2" default="0" doc="seconds by which G2's controller's process start is delayed (tests)"/>
+  <arg name="record_topics" value="/vrpn_client_node/drone/pose /vrpn_client_node/g1/pose
+              /vrpn_client_node/g2/pose /vrpn_client_node/jammer/pose /drone/cmd_attitude
+              /g1/cmd_vel /g2/cmd_vel /jammer/cmd_vel /formation/error /formation/state
+              /formation/obstacle_distances /obstacles /bridge/drone/status /bridge/g1/status
+              /bridge/g2/status"/>
 
   <param name="/use_sim_time" value="true"/>
+  <param name="/start_barrier" value="$(arg start_barrier)"/>
 
   <node name="stub" pkg="airground_formation" type="stub" output="screen"
         args="--scenario $(arg scenario) --rate $(arg rate) --command-port $(arg command_port)
@@ -38,23 +50,32 @@
 
   <group>
     <node name="drone_controller" pkg="airground_formation" type="drone_controller"
-          respawn="$(arg respawn)">
+          respawn="$(arg respawn)"
+          launch-prefix="bash -c 'sleep $(arg delay_drone); $0 $@'">
       <param name="scenario" value="$(arg scenario)"/>
       <param name="gains" value="$(arg gains)"/>
     </node>
     <node name="g1_controller" pkg="airground_formation" type="ground_controller"
-          respawn="$(arg respawn)">
+          respawn="$(arg respawn)"
+          launch-prefix="bash -c 'sleep $(arg delay_g1); $0 $@'">
       <param name="role" value="g1"/>
       <param name="scenario" value="$(arg scenario)"/>
       <param name="gains" value="$(arg gains)"/>
       <param name="mode" value="$(arg mode)"/>
     </node>
     <node name="g2_controller" pkg="airground_formation" type="ground_controller"
-          respawn="$(arg respawn)">
+          respawn="$(arg respawn)"
+          launch-prefix="bash -c 'sleep $(arg delay_g2); $0 $@'">
       <param name="role" value="g2"/>
       <param name="scenario" value="$(arg scenario)"/>
       <param name="gains" value="$(arg gains)"/>
       <param name="mode" value="$(arg mode)"/>
+    </node>
+    <node name="formation_supervisor" pkg="airground_formation" type="formation_supervisor"
+          output="screen">
+      <param name="auto_start" value="$(arg auto_start)"/>
+      <param if="$(arg record)" name="recorder" value="/recorder"/>
+      <rosparam if="$(arg record)" param="record_topics" subst_value="true">$(eval str(arg('record_topics').split()))</rosparam>
     </node>
     <node name="obstacles" pkg="airground_formation" type="obstacles">
       <param name="scenario" value="$(arg scenario)"/>
@@ -78,14 +99,12 @@
   <node name="tcp_bridge" pkg="airground_formation" type="tcp_bridge">
     <param name="host" value="127.0.0.1"/>
     <param name="port" value="$(arg command_port)"/>
+    <param name="stop_drone" value="$(arg stop_drone)"/>
     <rosparam if="$(arg jammer)" param="bodies">[drone, g1, g2, jammer]</rosparam>
   </node>
 
   <node if="$(arg record)" name="recorder" pkg="rosbag" type="record"
-        args="-o $(arg bag_dir)/$(arg scenario) /vrpn_client_node/drone/pose
-              /vrpn_client_node/g1/pose /vrpn_client_node/g2/pose /vrpn_client_node/jammer/pose
-              /drone/cmd_attitude /g1/cmd_vel /g2/cmd_vel /jammer/cmd_vel /formation/error
-              /formation/obstacle_distances /obstacles /bridge/drone/status /bridge/g1/status /bridge/g2/status"/>
+        args="-o $(arg bag_dir)/$(arg scenario) $(arg record_topics)"/>
 
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz"
         args="-d $(find airground_formation)/config/formation.rviz"/>

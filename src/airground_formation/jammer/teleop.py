@@ -19,6 +19,8 @@ SPEED_BINDINGS = {
     "e": (1.0, 1.1), "c": (1.0, 0.9),
 }
 STOP_KEYS = ("k", " ")
+#: The emergency stop of the whole fleet (/formation/stop), not only of the jammer.
+FLEET_STOP_KEY = "s"
 
 HELP = """\
 Driving the jammer (/jammer/cmd_vel), as teleop_twist_keyboard:
@@ -27,6 +29,7 @@ Driving the jammer (/jammer/cmd_vel), as teleop_twist_keyboard:
    m    ,    .
 q/z: all speeds +/-10 %   w/x: linear +/-10 %   e/c: angular +/-10 %
 k or space: stop          a released key stops the robot after the key timeout
+s: EMERGENCY STOP of the whole fleet (/formation/stop; /formation/start resumes)
 CTRL-C: quit"""
 
 
@@ -46,6 +49,7 @@ class KeyboardTeleop:
         self.key_timeout = key_timeout
         self.direction = (0, 0)
         self.last_key = -math.inf
+        self.fleet_stop = False   # set by FLEET_STOP_KEY; the node calls /formation/stop
 
     def key(self, key: str, now: float) -> Optional[str]:
         """Handle one key; returns a status line when the speeds change."""
@@ -60,6 +64,11 @@ class KeyboardTeleop:
         elif key in STOP_KEYS:
             self.direction = (0, 0)
             self.last_key = now
+        elif key == FLEET_STOP_KEY:
+            self.direction = (0, 0)
+            self.last_key = now
+            self.fleet_stop = True
+            return "emergency stop of the fleet requested"
         return None
 
     def command(self, now: float) -> Tuple[float, float]:
@@ -74,18 +83,27 @@ class JoyTeleop:
     a zero command once when it is released, then nothing (teleop_twist_joy)."""
 
     def __init__(self, enable_button: int = 0, axis_linear: int = 1, axis_angular: int = 0,
-                 scale_linear: float = 0.5, scale_angular: float = 0.5) -> None:
+                 scale_linear: float = 0.5, scale_angular: float = 0.5,
+                 stop_button: int = 1) -> None:
         for name, index in (("enable_button", enable_button), ("axis_linear", axis_linear),
-                            ("axis_angular", axis_angular)):
+                            ("axis_angular", axis_angular), ("stop_button", stop_button)):
             if index < 0:
                 raise ValueError("{} must be >= 0, got {}".format(name, index))
         self.enable_button = enable_button
         self.axis_linear, self.axis_angular = axis_linear, axis_angular
         self.scale_linear, self.scale_angular = scale_linear, scale_angular
+        self.stop_button = stop_button
         self.enabled = False
+        self.fleet_stop = False     # a press of stop_button: the node calls /formation/stop
+        self._stop_held = False
 
     def joy(self, axes: Sequence[float], buttons: Sequence[int]) -> Optional[Tuple[float, float]]:
-        """The command for one Joy message, or None when nothing is to be sent."""
+        """The command for one Joy message, or None when nothing is to be sent. A press of
+        the stop button (dead-man or not) requests the fleet's emergency stop."""
+        stop = self.stop_button < len(buttons) and bool(buttons[self.stop_button])
+        if stop and not self._stop_held:
+            self.fleet_stop = True
+        self._stop_held = stop
         held = self.enable_button < len(buttons) and bool(buttons[self.enable_button])
         if not held:
             if self.enabled:

@@ -1,4 +1,8 @@
-"""The drone_controller node: u_A = K_A z_A (24) at 1/dT on ``/drone/cmd_attitude``."""
+"""The drone_controller node: u_A = K_A z_A (24) at 1/dT on ``/drone/cmd_attitude``.
+
+Before the supervisor's start, and after an emergency stop, the same law holds the
+drone where it was (its start position; where the stop found it): a hover that brakes.
+"""
 
 import threading
 
@@ -8,6 +12,7 @@ from geometry_msgs.msg import PoseStamped
 from airground_formation.msg import AttitudeCommand
 from airground_formation.ros import params
 from airground_formation.station.controllers import DroneControllerCore
+from airground_formation.station.start import hold_target
 
 
 def main() -> None:
@@ -17,15 +22,36 @@ def main() -> None:
         scenario, gains = params.scenario_and_gains()
     except Exception as exc:  # a config error: say it and stop
         params.fatal("drone_controller", exc)
-    core = DroneControllerCore(gains, scenario.target, params.pose_limits())
+    limits = params.pose_limits()
+    core = DroneControllerCore(gains, scenario.target, limits)
+    hold = DroneControllerCore(gains, scenario.target, limits)
+    hold.drone = core.drone   # one pose stream, two targets
     lock = threading.Lock()
     pub = rospy.Publisher("/drone/cmd_attitude", AttitudeCommand, queue_size=1)
     rospy.Subscriber(params.param("pose_topic", params.POSE_TOPIC.format("drone")), PoseStamped,
                      params.tracker_callback(core.drone, lock), queue_size=1)
+    held = {"state": None}
+
+    def on_state(gate):
+        held["state"] = None   # a new state: hold where the drone is now (if it must)
+
+    gate = params.start_gate(lock, on_state)
+    ready = params.readiness_reporter("drone")
+    count = {"ticks": 0}
 
     def tick(_event):
+        now = rospy.get_time()
         with lock:
-            phi, theta, ok = core.step(rospy.get_time())
+            fresh = not core.drone.stale(now)
+            if gate.running(now):
+                phi, theta, ok = core.step(now)
+            else:
+                if held["state"] != gate.state and fresh:
+                    s = core.drone.last
+                    hold.target = hold_target(scenario.target, s.x, s.y)
+                    held["state"] = gate.state
+                phi, theta, ok = hold.step(now) if held["state"] is not None else (0.0, 0.0,
+                                                                                   fresh)
         if not ok:
             rospy.logwarn_throttle(2.0, "drone_controller: drone pose stale, holding level")
         msg = AttitudeCommand()
@@ -33,6 +59,9 @@ def main() -> None:
         msg.header.frame_id = "flair"
         msg.roll, msg.pitch = phi, theta
         pub.publish(msg)
+        count["ticks"] += 1
+        if count["ticks"] % 5 == 0:
+            ready(fresh)
 
     params.timer(gains.model.dt, tick)
     rospy.spin()

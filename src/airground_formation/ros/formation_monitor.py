@@ -8,8 +8,7 @@ from geometry_msgs.msg import Point, PoseStamped
 from std_msgs.msg import Bool
 from visualization_msgs.msg import Marker, MarkerArray
 
-from airground_formation.msg import (AttitudeCommand, FormationError, ObstacleArray,
-                                     ObstacleDistances)
+from airground_formation.msg import (FormationError, ObstacleArray, ObstacleDistances)
 from airground_formation.ros import params
 from airground_formation.station.monitor import FormationMonitorCore, obstacle_distances
 from airground_formation.study.figures import desired_points
@@ -64,7 +63,8 @@ def main() -> None:
     d_safe = params.number("d_safe", 0.13, positive=True)
     core = FormationMonitorCore(scenario.target, gains.model.r, epsilon, d_safe=d_safe,
                                 pose_limits=params.pose_limits(),
-                                max_gap=params.number("max_gap", 0.5, positive=True))
+                                max_gap=params.number("max_gap", 0.5, positive=True),
+                                wait_for_start=True)
     lock = threading.Lock()
     for body in ("drone", "g1", "g2"):
         rospy.Subscriber(params.POSE_TOPIC.format(body), PoseStamped,
@@ -102,11 +102,11 @@ def main() -> None:
     halt_pub = rospy.Publisher("/formation/halt", Bool, queue_size=1, latch=True)
     halt_on_collision = params.choice("mode", "ideal", ("ideal", "no_apf")) == "no_apf"
 
-    def on_command(_msg):
-        with lock:
-            core.engage(rospy.get_time())
+    def on_state(gate):
+        if gate.start_time is not None:
+            core.engage(gate.start_time)   # t = 0 of t-bar: the supervisor's start time
 
-    rospy.Subscriber("/drone/cmd_attitude", AttitudeCommand, on_command, queue_size=1)
+    params.start_gate(lock, on_state)
     markers = rospy.Publisher("/formation/markers", MarkerArray, queue_size=1, latch=True)
     hold_time = params.number("hold_time", 0.0, nonnegative=True)
     duration = params.number("duration", 0.0, nonnegative=True)

@@ -14,7 +14,8 @@ from airground_formation.station.controllers import GroundControllerCore
 
 
 def main() -> None:
-    """One unicycle (~role g1 or g2) at 1/dt on /<role>/cmd_vel; zero when an input is stale."""
+    """One unicycle (~role g1 or g2) at 1/dt on /<role>/cmd_vel; zero when an input is
+    stale, before the supervisor's start and after an emergency stop."""
     rospy.init_node("ground_controller")
     role = params.param("role", "g1")
     try:
@@ -57,14 +58,24 @@ def main() -> None:
     rospy.Subscriber("/obstacles", ObstacleArray, on_obstacles, queue_size=1)
     rospy.Subscriber("/formation/halt", Bool, on_halt, queue_size=1)
 
+    gate = params.start_gate(lock)
+    ready = params.readiness_reporter(role)
+    count = {"ticks": 0}
+
     def tick(_event):
+        now = rospy.get_time()
         with lock:
-            v, w, ok = core.step(rospy.get_time())
+            fresh = not core.own.stale(now) and not core.reference.stale(now)
+            # zero until the supervisor's start, and after an emergency stop
+            v, w, ok = core.step(now) if gate.running(now) else (0.0, 0.0, True)
         if not ok:
             rospy.logwarn_throttle(2.0, "%s: input pose stale, stopping", role)
         msg = Twist()
         msg.linear.x, msg.angular.z = v, w
         pub.publish(msg)
+        count["ticks"] += 1
+        if count["ticks"] % 5 == 0:
+            ready(fresh)
 
     params.timer(gains.model.dt, tick)
     rospy.spin()

@@ -6,7 +6,6 @@ import rospy
 from geometry_msgs.msg import PoseStamped, Twist
 
 from airground_formation.jammer.script import JammerLimits, JammerScript
-from airground_formation.msg import AttitudeCommand
 from airground_formation.ros import params
 from airground_formation.station.tracking import TrackedBody
 from airground_formation.study.scenario import load_scenario
@@ -15,8 +14,9 @@ from airground_formation.study.scenario import load_scenario
 def main() -> None:
     """The scenario's scripted jammer (``jammer.path``, :mod:`jammer`) on /jammer/cmd_vel
     at ~rate Hz, from the mocap poses. Time 0 is the start of the run as the formation
-    monitor counts it: the first drone command. Zero before it, while the jammer's pose
-    is stale, outside the legs, and once the last goal is reached."""
+    monitor counts it: the supervisor's start time. Zero before it, after an emergency
+    stop, while the jammer's pose is stale, outside the legs, and once the last goal is
+    reached."""
     rospy.init_node("jammer_script")
     try:
         scenario = load_scenario(params.param("scenario", "jammer"))
@@ -35,24 +35,19 @@ def main() -> None:
         rospy.Subscriber(params.POSE_TOPIC.format(body), PoseStamped, params.tracker_callback(track, lock),
                          queue_size=1)
     pub = rospy.Publisher(params.param("topic", "/jammer/cmd_vel"), Twist, queue_size=1)
-    state = {"t0": None, "leg": None}
-
-    def on_drone_command(_msg):
-        with lock:
-            if state["t0"] is None:
-                state["t0"] = rospy.get_time()
-
-    rospy.Subscriber("/drone/cmd_attitude", AttitudeCommand, on_drone_command, queue_size=1)
+    state = {"leg": None}
+    gate = params.start_gate(lock)
 
     def tick(_event):
         now = rospy.get_time()
         with lock:
             fresh = {b: t.last for b, t in tracks.items() if not t.stale(now)}
-            t0 = state["t0"]
+            t0 = gate.start_time
+            moving = gate.running(now)
         cmd = Twist()
         if "jammer" not in fresh:
             rospy.logwarn_throttle(2.0, "jammer_script: jammer pose stale, standing still")
-        elif t0 is not None:
+        elif moving and t0 is not None:
             t = now - t0
             leg = script.leg(t)
             if leg is not state["leg"]:

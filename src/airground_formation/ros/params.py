@@ -6,9 +6,13 @@ that names the node and the parameter (exit status 2). Topics follow design.md s
 
 
 import rospy
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
 
 from airground_formation.errors import ConfigError
+from airground_formation.msg import FormationState
 from airground_formation.station import protocol
+from airground_formation.station.start import StartGate
 from airground_formation.station.tracking import PoseLimits, TrackedBody
 from airground_formation.study.scenario import load_scenario
 from airground_formation.synthesis.gains import load_controller_gains
@@ -131,3 +135,40 @@ def fatal(what: str, exc: Exception) -> None:
     raise SystemExit(2)
 
 
+
+
+STATE_TOPIC = "/formation/state"
+
+
+def start_gate(lock, on_change=None):
+    """A StartGate fed by the supervisor's latched /formation/state (~start_barrier false:
+    always open, for tests that show the graph without the barrier). ``on_change(gate)``
+    is called, under ``lock``, when the state changes."""
+    gate = StartGate(enabled=bool(param("start_barrier", rospy.get_param("/start_barrier", True))))
+
+    def callback(msg):
+        with lock:
+            before = (gate.state, gate.resume_time)
+            gate.update(msg.state, msg.start_time.to_sec(), msg.resume_time.to_sec())
+            if on_change is not None and (gate.state, gate.resume_time) != before:
+                on_change(gate)
+    rospy.Subscriber(STATE_TOPIC, FormationState, callback, queue_size=10)
+    return gate
+
+
+def readiness_reporter(agent):
+    """publish(ready): the agent's readiness on /formation/ready/<agent> (std_msgs/Bool),
+    which the supervisor counts only while it keeps coming (READY_TIMEOUT)."""
+    pub = rospy.Publisher("/formation/ready/" + agent, Bool, queue_size=1)
+    return lambda ready: pub.publish(Bool(data=bool(ready)))
+
+
+def fleet_stop(who):
+    """Call the supervisor's /formation/stop (std_srvs/Trigger) for ``who``; a failure is
+    logged, never raised (the robots' watchdogs stop them if the station is gone)."""
+    try:
+        rospy.wait_for_service("/formation/stop", timeout=1.0)
+        answer = rospy.ServiceProxy("/formation/stop", Trigger)()
+        rospy.logwarn("%s: emergency stop: %s", who, answer.message)
+    except (rospy.ROSException, rospy.ServiceException) as exc:
+        rospy.logerr("%s: emergency stop failed: %s", who, exc)

@@ -40,9 +40,31 @@ def main() -> None:
     except ValueError as exc:
         params.fatal(rospy.get_name(), ConfigError("~min_backoff/~max_backoff", str(exc)))
     locks = {b: threading.Lock() for b in bodies}
+    stop_drone = params.choice("stop_drone", "hover", ("hover", "land"))
+
+    def on_state(gate):
+        if gate.stopped:
+            rospy.logwarn("tcp_bridge: emergency stop: robots held at zero%s",
+                          ", drone landing" if stop_drone == "land" else "")
+            if stop_drone == "land" and "drone" in links:
+                with locks["drone"]:
+                    links["drone"].send_mode(rospy.get_time(), protocol.DroneMode.LAND)
+            send_stops()
+
+    # The stop is the bridge's own: it holds every robot at zero whatever the controllers
+    # (dead or alive) send, until the supervisor starts the run again.
+    gate = params.start_gate(threading.Lock(), on_state)
+
+    def send_stops():
+        for body in bodies:
+            if body != "drone":
+                with locks[body]:
+                    links[body].send_twist(rospy.get_time(), 0.0, 0.0)
 
     def twist_callback(body):
         def callback(msg):
+            if gate.stopped:
+                return
             with locks[body]:
                 links[body].send_twist(rospy.get_time(), msg.linear.x, msg.angular.z)
         return callback
@@ -70,6 +92,8 @@ def main() -> None:
     was_connected = {b: False for b in bodies}
 
     def poll(_event):
+        if gate.stopped:
+            send_stops()
         for body, link in links.items():
             with locks[body]:
                 up = link.poll()
@@ -92,6 +116,7 @@ def main() -> None:
 
     params.timer(0.05, poll)
     params.timer(0.5, status)
+
     def close_links():
         for body, link in links.items():
             with locks[body]:  # not while a poll is opening a socket

@@ -52,6 +52,9 @@ def main() -> None:
                     if status:
                         sys.stdout.write(status + "\r\n")
                         sys.stdout.flush()
+                if core.fleet_stop:
+                    core.fleet_stop = False
+                    params.fleet_stop("teleop_keyboard")
             if now >= next_pub or ready:
                 v, w = core.command(now)
                 msg = Twist()

@@ -25,8 +25,10 @@ class FormationMonitorCore:
     """The six errors of (33), the G1-G2 distance, collisions and t-bar as it evolves."""
 
     def __init__(self, target: FormationTarget, r: float, epsilon: float, d_safe: float = 0.13,
-                 pose_limits: PoseLimits = PoseLimits(), max_gap: float = 0.5) -> None:
+                 pose_limits: PoseLimits = PoseLimits(), max_gap: float = 0.5,
+                 wait_for_start: bool = False) -> None:
         self.target = target
+        self.wait_for_start = wait_for_start
         self.max_gap = max_gap
         self._stale_since = None  # type: Optional[float]
         self.r = r
@@ -35,17 +37,21 @@ class FormationMonitorCore:
         self.bodies = {name: TrackedBody(pose_limits.for_body(name), track_velocity=False)
                        for name in ("drone", "g1", "g2")}
         self.start = None  # type: Optional[float]
+        self._engaged = False
         self.stretch = SettledStretch(epsilon)
         self.collisions = 0
         self._in_collision = False
 
-    def engage(self, now: float) -> None:
-        """Mark the start of the run (t = 0 of t-bar): the first command of a controller.
+    def engage(self, start: float) -> None:
+        """Mark the start of the run (t = 0 of t-bar): the supervisor's start time.
 
-        The robots stand still until commanded, so this is when the formation starts to
-        move; without a call, the first complete set of poses is the start."""
-        if self.start is None:
-            self.start = now
+        No agent moves before it. With ``wait_for_start`` the errors are reported but
+        t-bar is not counted until ``start``; without it and without a call, the first
+        complete set of poses is the start. Only the first call counts (a resume after an
+        emergency stop keeps t = 0)."""
+        if self.start is None or (self.wait_for_start and not self._engaged):
+            self.start = start
+        self._engaged = True
 
     def sample(self, now: float) -> Optional[FormationSample]:
         """The formation at ``now``; None until every body has a pose, or when one is stale.
@@ -61,7 +67,8 @@ class FormationMonitorCore:
             return None
         self._stale_since = None
         a, g1, g2 = (self.bodies[n].last for n in ("drone", "g1", "g2"))
-        if self.start is None:
+        counting = not self.wait_for_start or (self._engaged and now >= self.start)
+        if self.start is None and counting:
             self.start = now
         r1x, r1y = models.point_ahead(g1.x, g1.y, g1.yaw, self.r)
         r2x, r2y = models.point_ahead(g2.x, g2.y, g2.yaw, self.r)
@@ -74,7 +81,7 @@ class FormationMonitorCore:
         if collision and not self._in_collision:
             self.collisions += 1
         self._in_collision = collision
-        since = self.stretch.update(now, errors)
+        since = self.stretch.update(now, errors) if counting else None
         centres = (("g1", g1.x, g1.y), ("g2", g2.x, g2.y))
         if since is None:
             return FormationSample(now, errors, d12, collision, None, 0.0, centres)

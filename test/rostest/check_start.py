@@ -1,0 +1,147 @@
+#!/usr/bin/env python3
+"""rostest node: the synchronised start and the emergency stop on the live graph.
+
+~expect (barrier | no_barrier):
+
+* barrier: with one controller's process started late (the launch's delay_*), no agent
+  is commanded to move and no robot (nor the drone, which holds its start position)
+  moves before the supervisor's start; the robots' first non-zero commands come after it;
+  no collision; the formation is reached. With
+  ~stop_at > 0, /formation/stop at that many seconds after the start brings every robot
+  to rest within one watchdog period and the drone to a hover, and /formation/start
+  resumes the run, which reaches the formation again.
+* no_barrier (the launch's start_barrier:=false): a robot moves before the late
+  controller's first command; the test shows the barrier is what prevents it.
+
+Times are the stub's simulated time (/clock); pose stamps are the stub's.
+"""
+
+import math
+import os
+import sys
+import time
+import unittest
+
+import rospy
+import rostest
+from std_srvs.srv import Trigger
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from faultcheck import FleetLog  # noqa: E402
+
+from airground_formation.msg import FormationState  # noqa: E402
+
+DT = 0.02          # the controllers' period (s)
+MOVED = 0.005      # m: more than the mocap noise (2e-4 m) ever shows
+CLOCK_LAG = 0.1    # s of sim time this node's clock may lag the controllers' clock
+
+
+def _moved_before(log, body, t):
+    """True when the body's pose moved by more than MOVED before ``t``."""
+    poses = [(s, x, y) for s, x, y in log.poses[body] if s < t]
+    if not poses:
+        return False
+    x0, y0 = poses[0][1], poses[0][2]
+    return any(math.hypot(x - x0, y - y0) > MOVED for _, x, y in poses)
+
+
+def _first_nonzero(log, body, after=-math.inf):
+    return next((t for t, a, b in log.cmds[body] if t >= after and (a != 0.0 or b != 0.0)), None)
+
+
+class StartTest(unittest.TestCase):
+    def test_start(self):
+        rospy.init_node("check_start")
+        expect = rospy.get_param("~expect", "barrier")
+        late = rospy.get_param("~late", "g1")
+        stop_at = float(rospy.get_param("~stop_at", 0.0))
+        hold = float(rospy.get_param("~hold", 2.0))
+        watchdog = float(rospy.get_param("~watchdog", 0.25))
+        wall_timeout = float(rospy.get_param("~wall_timeout", 150.0))
+        log = FleetLog()
+        states = []
+        rospy.Subscriber("/formation/state", FormationState,
+                         lambda m: states.append((m.state, m.start_time.to_sec(),
+                                                  m.resume_time.to_sec())), queue_size=20)
+        if expect == "no_barrier":
+            got = log.wait_for(lambda lg: _first_nonzero(lg, late) is not None, wall_timeout)
+            self.assertTrue(got, "the late controller never commanded")
+            with log.lock:
+                late_first = _first_nonzero(log, late)
+                early = [b for b in ("g1", "g2") if b != late
+                         and _moved_before(log, b, late_first - 0.1)]
+            rospy.loginfo("check_start no_barrier: %s first commanded at %.2f s; moved before: "
+                          "%s", late, late_first, early)
+            self.assertTrue(early, "without the barrier no robot moved before {}'s controller "
+                                   "was up: the test cannot show the barrier".format(late))
+            return
+
+        self.assertTrue(log.wait_for(lambda lg: any(s[0] == FormationState.RUNNING
+                                                    for s in states), wall_timeout),
+                        "the supervisor never started the run")
+        start = next(s[1] for s in states if s[0] == FormationState.RUNNING)
+        self.assertTrue(log.wait_for(lambda lg: all(_first_nonzero(lg, b) is not None
+                                                    for b in ("drone", "g1", "g2")), 60.0),
+                        "an agent never commanded")
+        with log.lock:
+            firsts = {b: _first_nonzero(log, b) for b in ("drone", "g1", "g2")}
+            moved = [b for b in ("drone", "g1", "g2") if _moved_before(log, b, start)]
+        rospy.loginfo("check_start: start at %.3f s; first non-zero commands %s; moved before "
+                      "the start: %s", start, firsts, moved)
+        for body in ("g1", "g2"):
+            # on receipt here, by this node's clock, which may lag the controllers' by a
+            # few /clock messages (CLOCK_LAG); the strict check is the pose's (below)
+            self.assertGreaterEqual(firsts[body], start - CLOCK_LAG, "{} commanded at {:.3f} "
+                                    "s, before the start {:.3f} s".format(body, firsts[body],
+                                                                         start))
+        # The drone holds its start position until the start (small attitude commands that
+        # keep it where it is): it must not move, like the robots.
+        self.assertFalse(moved, "moved before the start: {}".format(moved))
+        # Both robots' first commands are their first ticks at or after the start, one
+        # control period apart at most; received here with the graph's latency, so the
+        # bound checked is loose (25 periods) and the measured skew is logged.
+        skew = abs(firsts["g1"] - firsts["g2"])
+        rospy.loginfo("check_start: first-command skew G1-G2 %.3f s (control period %.2f s)",
+                      skew, DT)
+        self.assertLess(skew, 25 * DT)
+        if stop_at > 0:
+            self._stop_and_resume(log, start + stop_at, watchdog, hold, wall_timeout)
+        self.assertTrue(log.wait_for(lambda lg: lg.held_after(start, hold) is not None,
+                                     wall_timeout), "formation not reached")
+        with log.lock:
+            d12, when = log.min_distance("g1", "g2")
+        rospy.loginfo("check_start: min centre distance G1-G2 %.3f m at %s s", d12, when)
+        self.assertGreater(d12, 0.26, "G1 and G2 collided")
+
+    def _stop_and_resume(self, log, when, watchdog, hold, wall_timeout):
+        self.assertTrue(log.wait_for(lambda lg: rospy.get_time() >= when, wall_timeout))
+        rospy.wait_for_service("/formation/stop", 10.0)
+        answer = rospy.ServiceProxy("/formation/stop", Trigger)()
+        stopped_at = rospy.get_time()
+        self.assertTrue(answer.success, answer.message)
+        settle = stopped_at + 3.0
+        self.assertTrue(log.wait_for(lambda lg: rospy.get_time() >= settle + 2.0, wall_timeout))
+        with log.lock:
+            still = {b: log.still_since(b, stopped_at, settle + 2.0) for b in ("g1", "g2")}
+            drone = [(s, x, y) for s, x, y in log.poses["drone"] if settle <= s < settle + 2.0]
+        rospy.loginfo("check_start: stop at %.2f s; robots still from %s; drone moved %.3f m "
+                      "in the 2 s after %.1f s", stopped_at, still,
+                      math.hypot(drone[-1][1] - drone[0][1], drone[-1][2] - drone[0][2]),
+                      settle)
+        for body, since in still.items():
+            self.assertIsNotNone(since, "{} never came to rest after the stop".format(body))
+            # at rest within one watchdog period (plus a control period and pose sampling)
+            self.assertLess(since - stopped_at, watchdog + 0.05,
+                            "{} still moving {:.2f} s after the stop".format(body,
+                                                                           since - stopped_at))
+        drift = math.hypot(drone[-1][1] - drone[0][1], drone[-1][2] - drone[0][2])
+        self.assertLess(drift, 0.05, "the drone did not hover after the stop")
+        answer = rospy.ServiceProxy("/formation/start", Trigger)()
+        self.assertTrue(answer.success, answer.message)
+        resumed = rospy.get_time()
+        self.assertTrue(log.wait_for(lambda lg: lg.held_after(resumed, hold) is not None,
+                                     wall_timeout), "formation not reached after the resume")
+
+
+if __name__ == "__main__":
+    rostest.rosrun("airground_formation", "check_start", StartTest, sys.argv)

@@ -1,0 +1,120 @@
+"""The synchronised start and the emergency stop (station/start.py), without ROS."""
+
+import pytest
+
+from airground_formation.core.control import FormationTarget
+from airground_formation.jammer.teleop import FLEET_STOP_KEY, JoyTeleop, KeyboardTeleop
+from airground_formation.station.monitor import FormationMonitorCore
+from airground_formation.station.start import (READY_TIMEOUT, RunState, StartGate,
+                                               StartSupervisor, hold_target)
+
+TARGET = FormationTarget(0.0, 0.0, 0.5, 0.0, 0.5, 0.0)
+
+
+def _all_ready(sup, now, but=()):
+    for agent in ("drone", "g1", "g2"):
+        sup.report(agent, agent not in but, now)
+
+
+def test_auto_start_waits_for_every_agent_then_starts_all_at_one_time():
+    sup = StartSupervisor(auto_start=True, start_lead=0.2)
+    _all_ready(sup, 1.0, but=("g1",))
+    assert not sup.step(1.0) and sup.state == RunState.WAITING
+    assert sup.not_ready(1.0) == ["g1"]
+    _all_ready(sup, 2.0)
+    assert sup.step(2.0) and sup.state == RunState.RUNNING
+    assert sup.start_time == pytest.approx(2.2) and sup.resume_time == pytest.approx(2.2)
+    assert not sup.step(2.1)   # started once
+
+
+def test_a_readiness_report_that_stops_coming_does_not_count():
+    sup = StartSupervisor(auto_start=True)
+    _all_ready(sup, 0.0)
+    assert sup.not_ready(READY_TIMEOUT + 0.01) == ["drone", "g1", "g2"]
+    assert not sup.step(READY_TIMEOUT + 0.01)
+
+
+def test_the_recorder_holds_the_start_back_until_it_has_subscribed():
+    sup = StartSupervisor(auto_start=True, wait_for_recorder=True)
+    _all_ready(sup, 1.0)
+    assert sup.not_ready(1.0) == ["recorder"] and not sup.step(1.0)
+    sup.recorder_ready(True)
+    assert sup.step(1.0)
+
+
+def test_without_auto_start_the_operator_starts_and_is_refused_with_a_reason():
+    sup = StartSupervisor(auto_start=False)
+    _all_ready(sup, 1.0, but=("drone", "g2"))
+    assert not sup.step(1.0)
+    ok, why = sup.request_start(1.0)
+    assert not ok and "drone" in why and "g2" in why and sup.state == RunState.WAITING
+    _all_ready(sup, 2.0)
+    assert not sup.step(2.0)   # still waits for the operator
+    ok, why = sup.request_start(2.0)
+    assert ok and sup.state == RunState.RUNNING and sup.start_time == pytest.approx(2.2)
+
+
+def test_the_stop_is_always_accepted_and_a_start_resumes_with_t0_kept():
+    sup = StartSupervisor(auto_start=True)
+    _all_ready(sup, 1.0)
+    sup.step(1.0)
+    t0 = sup.start_time
+    ok, _ = sup.request_stop(5.0)
+    assert ok and sup.state == RunState.STOPPED
+    assert not sup.step(5.5)   # auto_start never undoes a stop
+    _all_ready(sup, 9.0)
+    ok, _ = sup.request_start(9.0)
+    assert ok and sup.state == RunState.RUNNING
+    assert sup.start_time == t0 and sup.resume_time == pytest.approx(9.2)
+    # a stop while agents are dead is still accepted
+    ok, _ = sup.request_stop(30.0)
+    assert ok and sup.state == RunState.STOPPED and sup.stops == 2
+
+
+def test_the_gate_opens_at_the_start_time_only_and_closes_on_a_stop():
+    gate = StartGate()
+    assert not gate.running(0.0) and not gate.stopped
+    gate.update(RunState.RUNNING, 2.0, 2.0)
+    assert not gate.running(1.99) and gate.running(2.0)
+    gate.update(RunState.STOPPED, 2.0, 2.0)
+    assert gate.stopped and not gate.running(3.0)
+    gate.update(RunState.RUNNING, 2.0, 5.0)
+    assert not gate.running(4.9) and gate.running(5.0)
+    assert StartGate(enabled=False).running(0.0)   # the barrier off: moves at once
+
+
+def test_hold_target_moves_only_the_drones_goal():
+    held = hold_target(TARGET, 1.5, -2.0)
+    assert (held.drone_x, held.drone_y) == (1.5, -2.0)
+    assert held[2:] == TARGET[2:]
+
+
+def test_the_monitor_counts_t_bar_from_the_start_time():
+    core = FormationMonitorCore(TARGET, r=0.18, epsilon=0.1, wait_for_start=True)
+    poses = {"drone": (0.0, 0.0), "g1": (0.5 - 0.18, 0.0), "g2": (1.0 - 0.18, 0.0)}
+    for t in (0.0, 0.5, 1.0, 1.5, 2.0, 2.5):
+        for name, (x, y) in poses.items():
+            core.bodies[name].update(t, x, y, 1.0, 0.0, 0.0, 0.0, 1.0)
+        sample = core.sample(t)
+        assert sample is not None
+        if t < 2.0:
+            assert sample.t_bar is None   # in formation already, but not started
+        if t == 1.0:
+            core.engage(2.0)
+    assert sample.t_bar == pytest.approx(0.0) and sample.held_for == pytest.approx(0.5)
+
+
+def test_teleop_asks_for_the_fleets_emergency_stop():
+    keys = KeyboardTeleop()
+    keys.key("i", 0.0)
+    assert keys.command(0.1) != (0.0, 0.0)
+    assert keys.key(FLEET_STOP_KEY, 0.2) and keys.fleet_stop
+    assert keys.command(0.3) == (0.0, 0.0)
+    joy = JoyTeleop(enable_button=0, stop_button=1)
+    joy.joy([0.0, 1.0], [1, 0])
+    assert not joy.fleet_stop
+    joy.joy([0.0, 1.0], [1, 1])
+    assert joy.fleet_stop
+    joy.fleet_stop = False
+    joy.joy([0.0, 1.0], [1, 1])   # held: one request per press
+    assert not joy.fleet_stop
