@@ -20,6 +20,8 @@
   <arg name="stale_timeout" default="0.1"/>
   <arg name="hold_time" default="0" doc="end the launch once the formation held this long (s); 0: never"/>
   <arg name="duration" default="0" doc="end the launch after this many seconds of formation data; 0: never"/>
+  <arg name="auto_start" default="false" doc="false: the operator starts with 'rosservice call /formation/start' once every agent is ready; true: start as soon as they are"/>
+  <arg name="stop_drone" default="hover" doc="what the drone does on /formation/stop: hover or land"/>
 
   <param name="/use_sim_time" value="false"/>
 
@@ -49,6 +51,16 @@
     <param name="mode" value="$(arg mode)"/>
     <param name="stale_timeout" value="$(arg stale_timeout)"/>
   </node>
+  <node name="formation_supervisor" pkg="airground_formation" type="formation_supervisor"
+        output="screen">
+    <param name="auto_start" value="$(arg auto_start)"/>
+    <param if="$(arg record)" name="recorder" value="/recorder"/>
+    <rosparam if="$(arg record)" param="record_topics">[/vrpn_client_node/drone/pose,
+      /vrpn_client_node/g1/pose, /vrpn_client_node/g2/pose, /vrpn_client_node/jammer/pose,
+      /drone/cmd_attitude, /g1/cmd_vel, /g2/cmd_vel, /jammer/cmd_vel, /formation/error,
+      /formation/state, /formation/obstacle_distances, /obstacles, /bridge/drone/status,
+      /bridge/g1/status, /bridge/g2/status]</rosparam>
+  </node>
   <node name="obstacles" pkg="airground_formation" type="obstacles">
     <param name="scenario" value="$(arg scenario)"/>
   </node>
@@ -67,13 +79,15 @@
     <param name="peers/g1" value="$(arg g1_peer)"/>
     <param name="peers/g2" value="$(arg g2_peer)"/>
     <param name="peers/jammer" value="$(arg jammer_peer)"/>
+    <param name="stop_drone" value="$(arg stop_drone)"/>
   </node>
 
   <node if="$(arg record)" name="recorder" pkg="rosbag" type="record"
         args="-o $(arg bag_dir)/$(arg scenario) /vrpn_client_node/drone/pose
               /vrpn_client_node/g1/pose /vrpn_client_node/g2/pose /vrpn_client_node/jammer/pose
               /drone/cmd_attitude /g1/cmd_vel /g2/cmd_vel /jammer/cmd_vel /formation/error
-              /formation/obstacle_distances /obstacles /bridge/drone/status /bridge/g1/status /bridge/g2/status"/>
+              /formation/state /formation/obstacle_distances /obstacles /bridge/drone/status
+              /bridge/g1/status /bridge/g2/status"/>
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz"
         args="-d $(find airground_formation)/config/formation.rviz"/>
 </launch>

@@ -238,7 +238,7 @@ def test_formation_across_two_hosts(ros_env, netns_pair, tmp_path):
         "roslaunch", "airground_formation", "lab.launch", "scenario:=" + SCENARIO,
         "mocap_bind:=" + STATION_IP, "mocap_port:={}".format(MOCAP_PORT),
         "drone_peer:=" + peer, "g1_peer:=" + peer, "g2_peer:=" + peer,
-        "hold_time:={}".format(LAUNCH_HOLD)], station_env)
+        "hold_time:={}".format(LAUNCH_HOLD), "auto_start:=true"], station_env)
     stub = pair.start(pair.robots, "stub", [
         sys.executable, "-m", "airground_formation", "stub", "--scenario", SCENARIO,
         "--host", ROBOTS_IP, "--command-port", str(COMMAND_PORT), "--mocap-host", STATION_IP,
