@@ -31,6 +31,11 @@ CASES = [
     ("obstacles", "jammer_radius", "-0.1", "~jammer_radius: must be >= 0"),
     ("jammer_script", "scenario", "triangle_top", "has no jammer.path"),
     ("teleop_joy", "enable_button", "-2", "~enable_button: must be an integer >= 0"),
+    ("teleop_joy", "stop_button", "-1", "~stop_button: must be an integer >= 0"),
+    ("tcp_bridge", "stop_drone", "crash", "~stop_drone: must be one of hover, land"),
+    ("formation_supervisor", "agents", "yaml:[drone, g9]", "~agents: must be a non-empty list"),
+    ("formation_supervisor", "record_topics", "yaml:{a: 1}", "~record_topics: must be a list"),
+    ("formation_supervisor", "start_lead", "-1", "~start_lead: must be >= 0"),
 ]
 
 
