@@ -18,6 +18,7 @@
   <arg name="command_port" default="7410"/>
   <arg name="mocap_port" default="7411"/>
   <arg name="respawn" default="true" doc="respawn a controller that dies"/>
+  <arg name="respawn_delay" default="0" doc="seconds roslaunch waits before it respawns a dead controller"/>
   <arg name="jammer" default="false" doc="the scenario has a jammer robot: bridge its /jammer/cmd_vel"/>
   <arg name="jammer_script" default="false" doc="drive the jammer along the scenario's jammer.path (needs jammer:=true)"/>
   <arg name="update_frequency" default="120" doc="relay: publish each body at most this often (Hz of sim time)"/>
@@ -50,13 +51,13 @@
 
   <group>
     <node name="drone_controller" pkg="airground_formation" type="drone_controller"
-          respawn="$(arg respawn)"
+          respawn="$(arg respawn)" respawn_delay="$(arg respawn_delay)"
           launch-prefix="bash -c 'sleep $(arg delay_drone); $0 $@'">
       <param name="scenario" value="$(arg scenario)"/>
       <param name="gains" value="$(arg gains)"/>
     </node>
     <node name="g1_controller" pkg="airground_formation" type="ground_controller"
-          respawn="$(arg respawn)"
+          respawn="$(arg respawn)" respawn_delay="$(arg respawn_delay)"
           launch-prefix="bash -c 'sleep $(arg delay_g1); $0 $@'">
       <param name="role" value="g1"/>
       <param name="scenario" value="$(arg scenario)"/>
@@ -64,7 +65,7 @@
       <param name="mode" value="$(arg mode)"/>
     </node>
     <node name="g2_controller" pkg="airground_formation" type="ground_controller"
-          respawn="$(arg respawn)"
+          respawn="$(arg respawn)" respawn_delay="$(arg respawn_delay)"
           launch-prefix="bash -c 'sleep $(arg delay_g2); $0 $@'">
       <param name="role" value="g2"/>
       <param name="scenario" value="$(arg scenario)"/>

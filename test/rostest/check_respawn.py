@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""rostest node: ~node (a controller) is killed with SIGKILL at ~kill_at s while the
-fleet moves. Its robot stops within the stub's watchdog, the fleet stays apart
+"""rostest node: ~node (a controller) is killed with SIGKILL ~kill_at s after the
+supervisor's start, while the fleet moves. Its robot stops within the stub's watchdog, the fleet stays apart
 (G1-G2 beyond 2 d_Safe), roslaunch respawns the node (a new process), the robot drives
 again and the formation is reached."""
 
@@ -16,6 +16,8 @@ import rospy
 import rostest
 
 from faultcheck import FleetLog
+
+from airground_formation.msg import FormationState
 
 
 def node_pid(name):
@@ -37,6 +39,11 @@ class RespawnTest(unittest.TestCase):
         d_safe = float(rospy.get_param("~d_safe", 0.13))
         hold = float(rospy.get_param("~hold", 1.0))
         log = FleetLog()
+        start = []
+        rospy.Subscriber("/formation/state", FormationState, lambda m: start.append(
+            m.start_time.to_sec()) if m.state == FormationState.RUNNING else None)
+        self.assertTrue(log.wait_for(lambda f: start, 60.0), "the run never started")
+        kill_at += start[0]
         self.assertTrue(log.wait_for(lambda f: rospy.get_time() >= kill_at, 60.0))
         pid = node_pid(node)
         self.assertIsNotNone(pid, "no pid for {}".format(node))
@@ -61,7 +68,8 @@ class RespawnTest(unittest.TestCase):
                       new_pid, killed, last_old, robot, still, first_new, first_new - last_old,
                       d12, held)
         self.assertNotEqual(new_pid, pid, "the node was not restarted")
-        # the robot's stop can only be seen if the node was away longer than the watchdog
+        # the robot's stop can only be seen if the node was away longer than the watchdog:
+        # the launch's respawn_delay (1 s) makes sure it was, whatever the machine's speed
         self.assertGreater(gap, watchdog + 0.15, "respawned too fast to see the stop")
         self.assertIsNotNone(still, "{} kept moving without its controller".format(robot))
         self.assertLessEqual(still - last_old, watchdog + 0.05, "stopped too late")
