@@ -16,11 +16,11 @@ add_message_files(
   FILES
   AttitudeCommand.msg
   FormationError.msg
+  FormationState.msg
   LinkStatus.msg
   MocapStatus.msg
   ObstacleArray.msg
   ObstacleDistances.msg
-  FormationState.msg
 )
 
 generate_messages(
