@@ -138,7 +138,17 @@ def test_controllers_stop_on_stale_input(setup):
     phi, theta, ok = drone.step(0.05)
     v, w, ok1 = g1.step(0.05)
     assert ok and ok1 and (phi, theta) != (0.0, 0.0) and (v, w) != (0.0, 0.0)
-    assert drone.step(0.05 + 0.2) == (0.0, 0.0, False)   # 0.2 s after the last pose
+    # 0.2 s after the last pose: stale. The drone was doing +1.2 m/s along x (y in {F}):
+    # it is braked (phi < 0 decelerates y^F), not levelled, for at most brake_time, then
+    # held level (a level drone would keep its velocity: docs/reliability.md, "Timing jitter")
+    ticks = [0.05 + 0.02 * k for k in range(1, 11)]          # 50 Hz up to 0.25 s
+    out = [(t, drone.step(t), drone.hold) for t in ticks]
+    stale = [(t, cmd, hold) for t, cmd, hold in out if not cmd[2]]
+    assert stale and stale[0][0] <= 5 / 120.0 + LIMITS.stale_timeout + 0.02
+    phi, theta, _ = stale[0][1]
+    assert stale[0][2] == "brake" and phi < 0.0 and theta == 0.0
+    assert drone.step(0.05 + 0.2 + drone.brake_time) == (0.0, 0.0, False)
+    assert drone.hold == "level"
     assert g1.step(0.05 + 0.2) == (0.0, 0.0, False)
 
 

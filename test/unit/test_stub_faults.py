@@ -1,5 +1,6 @@
-"""The stub's fault injection (docs/reliability.md): bad poses, link outages, and the
-command-line checks of their windows."""
+"""The stub's fault injection (docs/reliability.md): bad poses, link outages, the mocap
+stream's timing faults (pauses, bursts, jitter), and the command-line checks of their
+windows."""
 
 import math
 import threading
@@ -17,6 +18,11 @@ from airground_formation.stub.world import StubConfig, StubWorld, corrupt_pose
     (["--link-outage", "g1:3:2"], "--link-outage: need 0 <= START < END"),
     (["--blackout", "drone:-1:2"], "--blackout: need 0 <= START < END"),
     (["--link-outage", "jammer:1:2"], "no body 'jammer'"),
+    (["--mocap-pause", "g9:1:0.5"], "--mocap-pause: no body 'g9' in scenario triangle_top"),
+    (["--mocap-burst", "all:1:0"], "--mocap-burst: need START >= 0 and DURATION > 0"),
+    (["--mocap-pause", "drone:-1:0.5"], "--mocap-pause: need START >= 0 and DURATION > 0"),
+    (["--mocap-jitter", "-0.01"], "--mocap-jitter out of range"),
+    (["--mocap-jitter", "nan"], "--mocap-jitter out of range"),
 ])
 def test_fault_windows_are_checked(argv, message, capsys):
     assert cli.main(["stub", "--scenario", "triangle_top"] + argv) == 2
@@ -27,6 +33,52 @@ def test_bad_pose_kind_is_checked(capsys):
     with pytest.raises(SystemExit):
         cli.main(["stub", "--scenario", "triangle_top", "--bad-poses", "g1:1:2:wild"])
     assert "KIND must be one of nan, inf, arena, jump" in capsys.readouterr().err
+
+
+def test_mocap_window_format_is_checked(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["stub", "--scenario", "triangle_top", "--mocap-burst", "drone:1"])
+    assert "expected BODY|all:START:DURATION, got 'drone:1'" in capsys.readouterr().err
+
+
+def _released(config, until=1.6, bodies=("g1", "g2")):
+    world = StubWorld({b: (float(i), 0.0, 0.0) for i, b in enumerate(bodies)}, config)
+    out = []
+    while world.time < until:
+        out += [(world.time, p) for p in world.step()]
+    return world, out
+
+
+def test_mocap_pause_drops_and_burst_holds_then_sends_at_once():
+    """--mocap-pause g1:0.5:0.2 drops G1's samples captured in [0.5, 0.7); --mocap-burst
+    all:1.0:0.2 holds every sample captured in [1.0, 1.2) and sends them all at 1.2 s,
+    capture stamps unchanged and in order; the other samples are untouched."""
+    cfg = StubConfig(mocap_noise=0.0, mocap_pauses=(("g1", 0.5, 0.7),),
+                     mocap_bursts=(("all", 1.0, 1.2),))
+    world, out = _released(cfg)
+    g1 = [p.stamp for _, p in out if p.name == "g1"]
+    assert not [t for t in g1 if 0.5 <= t < 0.7] and [t for t in g1 if 0.7 <= t < 0.8]
+    assert [p for _, p in out if p.name == "g2" and 0.5 <= p.stamp < 0.7]
+    assert world.mocap.paused == 24                      # 0.2 s at 120 Hz
+    held = [(t, p) for t, p in out if 1.0 <= p.stamp < 1.2]
+    assert len(held) == world.mocap.held == 48           # both bodies, 0.2 s
+    assert {round(t, 6) for t, _ in held} == {1.2}       # one burst at the window's end
+    assert [p.stamp for _, p in held] == sorted(p.stamp for _, p in held)
+    others = [(t, p) for t, p in out if not 1.0 <= p.stamp < 1.2]
+    assert all(t - p.stamp < 1e-9 for t, p in others)     # no latency configured
+
+
+def test_mocap_jitter_delays_each_send_keeps_the_order_and_the_noise():
+    world, out = _released(StubConfig(seed=4, mocap_jitter=0.02))
+    lags = [t - p.stamp for t, p in out]
+    assert min(lags) >= 0.0 and max(lags) <= 0.02 + world.config.physics_dt + 1e-9
+    assert max(lags) > 0.01                              # it does delay
+    assert [t for t, _ in out] == sorted(t for t, _ in out)
+    by_stamp = [p.stamp for _, p in out]
+    assert by_stamp == sorted(by_stamp)                  # never overtakes
+    # the same poses as without jitter (its own random stream): only the send times move
+    _, plain = _released(StubConfig(seed=4))
+    assert [p for _, p in plain if p.stamp < 1.5] == [p for _, p in out if p.stamp < 1.5]
 
 
 def test_corrupt_pose_kinds():

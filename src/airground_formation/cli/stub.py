@@ -28,6 +28,30 @@ def _bad_poses(text: str):
     return window
 
 
+def _stream_window(text: str):
+    try:
+        body, t0, duration = text.split(":")
+        return body, float(t0), float(duration)
+    except ValueError:
+        raise argparse.ArgumentTypeError("expected BODY|all:START:DURATION, got {!r}".format(
+            text)) from None
+
+
+def _stream_windows(flag: str, windows, starts, scenario_name: str):
+    """(body, start, end) of each --mocap-pause/--mocap-burst BODY|all:START:DURATION."""
+    from airground_formation.stub.world import ALL_BODIES
+    out = []
+    for body, t0, duration in windows:
+        if body != ALL_BODIES and body not in starts:
+            raise AirGroundError("{}: no body {!r} in scenario {} (bodies: {}, or {})".format(
+                flag, body, scenario_name, ", ".join(sorted(starts)), ALL_BODIES))
+        if not (math.isfinite(t0) and math.isfinite(duration) and t0 >= 0 and duration > 0):
+            raise AirGroundError("{}: need START >= 0 and DURATION > 0, got {}:{}".format(
+                flag, t0, duration))
+        out.append((body, t0, t0 + duration))
+    return tuple(out)
+
+
 def run(args: argparse.Namespace) -> int:
     import logging
 
@@ -41,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
               ("--noise", args.noise, 0 <= args.noise <= 1), ("--latency", args.latency,
                                                              0 <= args.latency <= 1),
               ("--dropout", args.dropout, 0 <= args.dropout < 1),
-              ("--watchdog", args.watchdog, args.watchdog > 0))
+              ("--watchdog", args.watchdog, args.watchdog > 0),
+              ("--mocap-jitter", args.mocap_jitter, 0 <= args.mocap_jitter <= 1))
     for flag, value, ok in checks:
         if not (ok and math.isfinite(value)):
             raise AirGroundError("{} out of range: {}".format(flag, value))
@@ -58,11 +83,14 @@ def run(args: argparse.Namespace) -> int:
                     and 0 <= window[1] < window[2]):
                 raise AirGroundError("{}: need 0 <= START < END, got {}:{}".format(
                     flag, window[1], window[2]))
+    pauses = _stream_windows("--mocap-pause", args.mocap_pause, starts, scenario.name)
+    bursts = _stream_windows("--mocap-burst", args.mocap_burst, starts, scenario.name)
     config = StubConfig(mocap_rate=args.mocap_rate, mocap_noise=args.noise,
                         mocap_latency=args.latency, mocap_dropout=args.dropout,
                         blackouts=tuple(args.blackout), bad_poses=tuple(args.bad_poses),
                         link_outages=tuple(args.link_outage), watchdog=args.watchdog,
-                        seed=args.seed)
+                        mocap_pauses=pauses, mocap_bursts=bursts,
+                        mocap_jitter=args.mocap_jitter, seed=args.seed)
     world = StubWorld(starts, config)
     try:
         server = StubServer(world, host=args.host, command_port=args.command_port,
@@ -80,10 +108,11 @@ def run(args: argparse.Namespace) -> int:
         c = server.counters
         print("stub: stopped at t = {:.2f} s; links {} opened, {} closed ({} by outages); "
               "frames {} used, {} rejected, {} unexpected; mocap {} sent, {} dropped, {} "
-              "blacked out, {} corrupted; watchdog stops {}".format(
+              "blacked out, {} corrupted, {} paused, {} held for a burst; watchdog stops {}".format(
                   world.time, c.links_opened, c.links_closed, c.outage_closes, c.frames,
                   c.frames_rejected, c.unexpected, world.mocap.sent, world.mocap.dropped,
-                  world.mocap.blacked_out, world.mocap.corrupted,
+                  world.mocap.blacked_out, world.mocap.corrupted, world.mocap.paused,
+                  world.mocap.held,
                   sum(u.watchdog_stops for u in world.unicycles.values())), flush=True)
         server.close()
     return 0
@@ -115,6 +144,19 @@ def register(sub) -> None:
     stub.add_argument("--link-outage", type=_blackout, action="append", default=[],
                       metavar="BODY:START:END",
                       help="close BODY's command link at START and refuse it until END")
+    stub.add_argument("--mocap-pause", type=_stream_window, action="append", default=[],
+                      metavar="BODY|all:START:DURATION",
+                      help="drop the mocap samples of BODY (or of every body) captured in the "
+                           "window (sim time), as a sender or network that stalls and loses "
+                           "them")
+    stub.add_argument("--mocap-burst", type=_stream_window, action="append", default=[],
+                      metavar="BODY|all:START:DURATION",
+                      help="hold the mocap samples of BODY (or of every body) captured in the "
+                           "window and send them all at its end, capture stamps unchanged, as "
+                           "a stalled sender that catches up")
+    stub.add_argument("--mocap-jitter", type=float, default=0.0, metavar="S",
+                      help="delay each mocap datagram by a random 0..S s (sim time), order "
+                           "kept: a long delay holds the datagrams behind it (0)")
     stub.add_argument("--watchdog", type=float, default=0.25, help="command watchdog, s (0.25)")
     stub.add_argument("--seed", type=int, default=0, help="seed of the mocap noise (0)")
     stub.add_argument("--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING"))

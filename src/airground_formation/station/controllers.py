@@ -6,7 +6,7 @@ ROS time, and publish.
 """
 
 import math
-from typing import Sequence, Tuple
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -17,22 +17,85 @@ from airground_formation.synthesis.gains import ControllerGains
 
 
 class DroneControllerCore:
-    """u_A = K_A z_A (24) from the drone's own pose (hypothesis a); level when stale."""
+    """u_A = K_A z_A (24) from the drone's own pose (hypothesis a); hover when stale.
 
-    def __init__(self, gains: ControllerGains, target: FormationTarget, limits: PoseLimits) -> None:
+    "Hover" is what a pilot means by it, not a level attitude: a level drone keeps its
+    velocity (nothing but drag slows it), so when the pose is stale, or fresh but with no
+    velocity estimate yet, the drone is braked to zero velocity from the last velocity
+    estimate, with the derivative part of K_A alone and the velocity predicted from the
+    commands sent meanwhile (the small-angle model (5)), for at most ``brake_time`` s;
+    then, or once the predicted velocity is below ``stop_speed``, it is held level. The
+    braking tilt is limited to ``brake_tilt`` rad on each axis. A hover that starts long
+    after the last pose (a core not stepped meanwhile), or without a velocity estimate,
+    is level at once. :attr:`hold` says which (None while the law runs, "brake" or
+    "level").
+    """
+
+    def __init__(self, gains: ControllerGains, target: FormationTarget, limits: PoseLimits,
+                 brake_time: float = 1.0, brake_tilt: float = 0.35, stop_speed: float = 0.02,
+                 gravity: float = 9.81) -> None:
+        for name, value in (("brake_time", brake_time), ("brake_tilt", brake_tilt),
+                            ("stop_speed", stop_speed), ("gravity", gravity)):
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError("{} must be finite and >= 0, got {!r}".format(name, value))
         self.feedback = control.drone_feedback_matrix(gains)
         self.target = target
         self.drone = TrackedBody(limits.for_body("drone"))
+        self.brake_time = brake_time
+        self.brake_tilt = brake_tilt
+        self.stop_speed = stop_speed
+        self.gravity = gravity
+        self.hold = None  # type: Optional[str]
+        # [start, last tick, vx, vy, phi, theta, stamp of the pose it started from]
+        self._brake = None  # type: Optional[list]
 
     def step(self, now: float) -> Tuple[float, float, bool]:
-        """(phi, theta, ok): a level attitude (0, 0) and ok=False when the pose is stale."""
-        if self.drone.stale(now):
-            return 0.0, 0.0, False
-        s = self.drone.last
-        vx, vy = self.drone.velocity.velocity()
-        phi, theta = control.drone_attitude(*control.drone_errors(s.x, s.y, vx, vy, self.target),
-                                            self.feedback)
-        return float(phi), float(theta), True
+        """(phi, theta, ok): the law and ok=True with a fresh pose and velocity; else a
+        braking or level attitude and ok=False."""
+        track = self.drone
+        if not track.stale(now) and track.velocity.known:
+            self.hold, self._brake = None, None
+            s = track.last
+            vx, vy = track.velocity.velocity()
+            phi, theta = control.drone_attitude(*control.drone_errors(s.x, s.y, vx, vy,
+                                                                      self.target),
+                                                self.feedback)
+            return float(phi), float(theta), True
+        return self._hover(now) + (False,)
+
+    def _hover(self, now: float) -> Tuple[float, float]:
+        brake = self._brake
+        last_pose = self.drone.last
+        key = None if last_pose is None else last_pose.stamp
+        if brake is None or brake[6] != key:
+            # a hover starts from the newest estimate (again when a pose came since the
+            # last one began), if that estimate is recent: the pose went stale just now
+            recent = key is not None and now - key <= self.drone.limits.stale_timeout + 0.1
+            if not (recent and self.drone.velocity.known):
+                self.hold, self._brake = "level", [now, now, 0.0, 0.0, 0.0, 0.0, key]
+                return 0.0, 0.0
+            vx, vy = self.drone.velocity.velocity()
+            brake = self._brake = [now, now, vx, vy, 0.0, 0.0, key]
+        elif not 0.0 <= now - brake[1] <= 0.5:
+            # not stepped for a while (a node may switch between two cores): what it
+            # predicted is out of date, so level
+            brake[:6] = [now - self.brake_time, now, 0.0, 0.0, 0.0, 0.0]
+        start, last, vx, vy, phi, theta, _ = brake
+        if now > last:  # the velocity the previous command has left (model (5))
+            ax_f, ay_f = models.drone_acceleration_small_angle(phi, theta, self.gravity)
+            ax, ay = models.flair_to_world(ax_f, ay_f)
+            vx, vy = vx + float(ax) * (now - last), vy + float(ay) * (now - last)
+        if now - start >= self.brake_time or math.hypot(vx, vy) < self.stop_speed:
+            self.hold = "level"
+            brake[1:6] = [now, 0.0, 0.0, 0.0, 0.0]  # stays level until the law runs again
+            return 0.0, 0.0
+        vx_f, vy_f = models.world_to_flair(vx, vy)
+        phi, theta = control.drone_attitude(0.0, vx_f, 0.0, vy_f, self.feedback)
+        lim = self.brake_tilt
+        phi, theta = min(max(float(phi), -lim), lim), min(max(float(theta), -lim), lim)
+        brake[1:6] = [now, vx, vy, phi, theta]
+        self.hold = "brake"
+        return phi, theta
 
 
 class GroundControllerCore:

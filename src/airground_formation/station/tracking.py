@@ -12,8 +12,6 @@ import math
 from dataclasses import dataclass
 from typing import Deque, NamedTuple, Optional, Tuple
 
-import numpy as np
-
 from airground_formation.station.protocol import MAX_STAMP
 
 
@@ -74,31 +72,86 @@ class StampMapper:
 
 
 class VelocityEstimator:
-    """Velocity from recent positions: least-squares slope over a short time window."""
+    """Velocity from the capture stamps of the positions: a constant-velocity Kalman
+    filter, one per axis (both share the covariance, the stamps being the same).
 
-    def __init__(self, window: float = 0.05, max_samples: int = 16) -> None:
+    The stamps are the poses' capture stamps (the sender's, or the sender's moved onto
+    the local clock): however late or bunched the datagrams arrive, the filter integrates
+    over the time between captures, so a burst replays the motion as it was and a gap
+    only widens the covariance (the next pose then weighs more). The first two samples
+    after a reset give the velocity by differencing (exact for a body in uniform motion);
+    :attr:`known` is False before that. A gap longer than ``max_gap`` resets the filter
+    (a velocity carried across it would be a guess, not a measurement).
+
+    ``accel_noise`` (m^2/s^3) is the spectral density of the white acceleration the
+    model allows, ``position_noise`` (m) the mocap's noise: only their ratio matters. The
+    defaults were chosen in the closed loop of test_jitter.py (120 Hz, 0.2 mm noise):
+    against the former least-squares slope over 0.05 s they give a slightly smaller error
+    in a steady stream, a quarter of it under pauses, and a little more delay margin of
+    the drone's loop (docs/reliability.md, "Timing jitter"). ``window`` and
+    ``max_samples`` are kept for callers of that estimator and ignored.
+    """
+
+    def __init__(self, window: float = 0.05, max_samples: int = 16, accel_noise: float = 0.03,
+                 position_noise: float = 0.0005, max_gap: float = 0.5) -> None:
+        if not (accel_noise > 0 and position_noise > 0 and max_gap > 0):
+            raise ValueError("accel_noise, position_noise and max_gap must be positive")
         self.window = window
-        self._samples = collections.deque(maxlen=max_samples)  # type: Deque[Tuple[float, float, float]]
-
-    def add(self, stamp: float, x: float, y: float) -> None:
-        if self._samples and stamp <= self._samples[-1][0]:
-            return
-        self._samples.append((stamp, x, y))
-        while len(self._samples) > 2 and stamp - self._samples[0][0] > self.window:
-            self._samples.popleft()
-
-    def velocity(self) -> Tuple[float, float]:
-        if len(self._samples) < 2:
-            return 0.0, 0.0
-        arr = np.array(self._samples)
-        t = arr[:, 0] - arr[:, 0].mean()
-        den = float(np.dot(t, t))
-        if den <= 0.0:
-            return 0.0, 0.0
-        return float(np.dot(t, arr[:, 1]) / den), float(np.dot(t, arr[:, 2]) / den)
+        self.q = accel_noise
+        self.r = position_noise * position_noise
+        self.max_gap = max_gap
+        self.reset()
 
     def reset(self) -> None:
-        self._samples.clear()
+        self.count = 0           # samples since the reset
+        self.stamp = None  # type: Optional[float]
+        self._x = [0.0, 0.0]     # position estimate, x and y
+        self._v = [0.0, 0.0]     # velocity estimate
+        self._p = (0.0, 0.0, 0.0)  # covariance (pp, pv, vv), the same for both axes
+
+    @property
+    def known(self) -> bool:
+        """Whether there is an estimate (two samples since the last reset)."""
+        return self.count >= 2
+
+    def add(self, stamp: float, x: float, y: float) -> None:
+        if not (math.isfinite(stamp) and math.isfinite(x) and math.isfinite(y)):
+            return
+        if self.stamp is not None and stamp <= self.stamp:
+            return  # not newer than the last: nothing to learn
+        if self.stamp is not None and stamp - self.stamp > self.max_gap:
+            self.reset()
+        z = (x, y)
+        r = self.r
+        if self.count == 0:
+            self._x, self._v, self._p = [x, y], [0.0, 0.0], (r, 0.0, 0.0)
+        elif self.count == 1:
+            dt = stamp - self.stamp
+            self._v = [(z[i] - self._x[i]) / dt for i in range(2)]
+            self._x = [x, y]
+            self._p = (r, r / dt, 2.0 * r / (dt * dt))
+        else:
+            dt = stamp - self.stamp
+            q = self.q
+            pp, pv, vv = self._p
+            pp = pp + 2.0 * pv * dt + vv * dt * dt + q * dt ** 3 / 3.0
+            pv = pv + vv * dt + q * dt * dt / 2.0
+            vv = vv + q * dt
+            k1, k2 = pp / (pp + r), pv / (pp + r)
+            for i in range(2):
+                predicted = self._x[i] + self._v[i] * dt
+                innovation = z[i] - predicted
+                self._x[i] = predicted + k1 * innovation
+                self._v[i] = self._v[i] + k2 * innovation
+            self._p = ((1.0 - k1) * pp, (1.0 - k1) * pv, vv - k2 * pv)
+        self.stamp = stamp
+        self.count += 1
+
+    def velocity(self) -> Tuple[float, float]:
+        """(vx, vy) at the last sample's capture stamp; (0, 0) when not :attr:`known`."""
+        if self.count < 2:
+            return 0.0, 0.0
+        return self._v[0], self._v[1]
 
 
 @dataclass(frozen=True)
@@ -153,13 +206,43 @@ class RejectCounters:
 
 
 class PoseFilter:
-    """Accepts or rejects (and counts) the poses of one body."""
+    """Accepts or rejects (and counts) the poses of one body.
+
+    A pose is plausible when the body could have reached it from the last accepted pose
+    in the time between their capture stamps, at its speed limit (``max_speed``): the
+    reachable set is a disc that grows with the time since the last accepted pose, so a
+    body lost for a while may be found where it could have driven meanwhile, and a
+    teleporting (ghost) pose is rejected until that much time has passed.
+
+    Re-acquisition: a body that went faster than its limit (a drone flung, or left to
+    coast) would be rejected for as long as it keeps ahead of the disc, which a coasting
+    body does for ever. So the rejected poses are kept as a candidate track; once the last
+    accepted pose is stale (``stale_timeout``) and at least ``REACQUIRE_POSES`` consecutive
+    rejected poses over ``REACQUIRE_SPAN`` s lie (within ``REACQUIRE_TOLERANCE``) on the
+    straight path from the last accepted pose to the newest one, travelled at a steady
+    speed (the body's own motion, continued), and no pose off that track came between,
+    the body is re-acquired on that track and ``reacquired`` counts it (the pose that
+    completes the track is accepted; ``reacquired_from`` is the track's first pose). A
+    ghost, a pose offset from the body (a mislabelled marker set), does not lie on such a
+    path from where the body was, and stays rejected until the body could have got there.
+    """
+
+    REACQUIRE_POSES = 3
+    REACQUIRE_SPAN = 0.02          # s
+    REACQUIRE_TOLERANCE = 0.05     # m
+    REACQUIRE_MAX_FACTOR = 3.0     # a track faster than this times max_speed is no body's
+    _RUN_KEEP = 32
 
     def __init__(self, limits: PoseLimits) -> None:
         self.limits = limits
         self.last = None  # type: Optional[Sample]
         self.rejected = RejectCounters()
         self.accepted = 0
+        self.reacquired = 0
+        self.reacquired_from = None  # type: Optional[Sample]  # first pose of that track
+        self._run_first = None  # type: Optional[Sample]
+        self._run = collections.deque(maxlen=self._RUN_KEEP)  # type: Deque[Sample]
+        self._run_whole = True  # the run holds every jump since the last accepted pose
 
     def accept(self, stamp, x, y, z, qx, qy, qz, qw) -> Optional[Sample]:
         """The pose as a Sample, or None when it must not be used."""
@@ -181,6 +264,8 @@ class PoseFilter:
         last = self.last
         if last is not None and stamp < last.stamp - self.limits.restart_jump:
             last = None  # the source restarted (its clock went back): start afresh
+            self._clear_run()
+        sample = Sample(stamp, x, y, z, yaw_from_quaternion(qx, qy, qz, qw))
         if last is not None:
             dt = stamp - last.stamp
             if dt <= 0.0:
@@ -189,12 +274,56 @@ class PoseFilter:
             # the speed the pose implies since the last accepted one, however long ago:
             # a body lost for a while may be found where it could have driven meanwhile
             if math.hypot(x - last.x, y - last.y) / max(dt, 1e-3) > self.limits.max_speed:
-                self.rejected.jump += 1
-                return None
-        sample = Sample(stamp, x, y, z, yaw_from_quaternion(qx, qy, qz, qw))
+                if not self._reacquires(sample, last):
+                    self.rejected.jump += 1
+                    return None
+        self._clear_run()
         self.last = sample
         self.accepted += 1
         return sample
+
+    def _clear_run(self) -> None:
+        self._run_first = None
+        self._run.clear()
+        self._run_whole = True
+
+    def _reacquires(self, sample: Sample, last: Sample) -> bool:
+        """Whether ``sample``, rejected as a jump from ``last``, completes a candidate track
+        that re-acquires the body (see the class docstring); it joins the track if not."""
+        run, limits = self._run, self.limits
+        cap = self.REACQUIRE_MAX_FACTOR * limits.max_speed
+        if run:
+            prev = run[-1]
+            dt = sample.stamp - prev.stamp
+            if dt <= 0.0 or math.hypot(sample.x - prev.x, sample.y - prev.y) > (
+                    cap * dt + self.REACQUIRE_TOLERANCE):
+                self._clear_run()   # not the same track: it starts again here, and no
+                self._run_whole = False  # longer tells where the body went from `last`
+        if not run:
+            self._run_first = sample
+        run.append(sample)
+        first = self._run_first
+        span = sample.stamp - first.stamp
+        since = sample.stamp - last.stamp
+        if (not self._run_whole or since <= limits.stale_timeout
+                or len(run) < self.REACQUIRE_POSES or span < self.REACQUIRE_SPAN):
+            return False
+        # the chord from the last accepted pose to this one: the rejected poses must lie on
+        # it (one body moving on, slowing down a little at most), not beside it (a ghost)
+        vx, vy = (sample.x - last.x) / since, (sample.y - last.y) / since
+        if math.hypot(vx, vy) > cap:
+            return False
+        tol = self.REACQUIRE_TOLERANCE
+
+        def off(s: Sample) -> float:
+            t = s.stamp - last.stamp
+            return math.hypot(s.x - (last.x + vx * t), s.y - (last.y + vy * t))
+
+        if off(first) > tol or any(off(s) > tol for s in run):
+            return False
+        self.reacquired += 1
+        self.reacquired_from = first
+        return True
 
 
 class TrackedBody:
@@ -207,11 +336,19 @@ class TrackedBody:
         self.track_velocity = track_velocity
 
     def update(self, stamp, x, y, z, qx, qy, qz, qw) -> Optional[Sample]:
-        previous = self.filter.last
+        reacquired = self.filter.reacquired
         sample = self.filter.accept(stamp, x, y, z, qx, qy, qz, qw)
         if sample is not None and self.track_velocity:
-            if previous is None or sample.stamp - previous.stamp > self.limits.stale_timeout:
-                self.velocity.reset()  # no velocity across a gap
+            # the velocity is carried across short gaps (the estimator works on capture
+            # stamps and resets itself after a long one): resetting it at every gap longer
+            # than stale_timeout left a drone that got one pose per 0.1 s without velocity,
+            # so without its derivative term (docs/reliability.md, "Timing jitter")
+            if self.velocity.stamp is not None and sample.stamp <= self.velocity.stamp:
+                self.velocity.reset()   # the source restarted (the filter started afresh)
+            if self.filter.reacquired != reacquired:
+                self.velocity.reset()   # a new track: its velocity from its own poses
+                first = self.filter.reacquired_from
+                self.velocity.add(first.stamp, first.x, first.y)
             self.velocity.add(sample.stamp, sample.x, sample.y)
         return sample
 

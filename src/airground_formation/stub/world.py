@@ -15,12 +15,16 @@ ROS-free and I/O-free: :mod:`airground_formation.stub.server` wraps it in socket
 * Faults to inject (docs/reliability.md): scheduled blackouts, bad poses (NaN, inf,
   out of the arena, implausible jumps) in a window, and link outages (the server closes
   and refuses a robot's link in a window).
+* Timing faults of the mocap stream (what a busy machine or network does to it, "Timing
+  jitter" in docs/reliability.md): pauses that drop the samples of a window, bursts that
+  hold them and send them all at the window's end, and a random delay of each send time
+  (jitter). Capture stamps are never changed: only when a datagram leaves.
 """
 
-import collections
+import heapq
 import math
 from dataclasses import dataclass
-from typing import Deque, Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -41,6 +45,12 @@ class StubConfig:
     blackouts: Tuple[Tuple[str, float, float], ...] = ()  # (body, start, end) in sim time
     bad_poses: Tuple[Tuple[str, float, float, str], ...] = ()  # (body, start, end, kind)
     link_outages: Tuple[Tuple[str, float, float], ...] = ()  # (body, start, end): no link
+    # (body or "all", start, end) in sim time: the samples captured in the window are dropped
+    mocap_pauses: Tuple[Tuple[str, float, float], ...] = ()
+    # (body or "all", start, end): the samples captured in the window are held and sent at
+    # its end, all at once (a stalled sender or network that then catches up)
+    mocap_bursts: Tuple[Tuple[str, float, float], ...] = ()
+    mocap_jitter: float = 0.0          # s: each send delayed by U(0, jitter), order kept
     clock_rate: float = 50.0           # Hz of CLOCK frames (1/dt of the controllers, or a multiple)
     watchdog: float = 0.25             # s without commands before a robot stops
     v_max: float = 0.5                 # m/s
@@ -181,12 +191,24 @@ def in_window(windows, name: str, t: float):
     return next((w for w in windows if w[0] == name and w[1] <= t < w[2]), None)
 
 
+#: The body name of a mocap timing fault (``--mocap-pause``/``--mocap-burst``) that
+#: concerns every body: the whole stream.
+ALL_BODIES = "all"
+
+
+def in_stream_window(windows, name: str, t: float):
+    """As :func:`in_window`, a window named ``all`` holding every body."""
+    return next((w for w in windows if w[0] in (name, ALL_BODIES) and w[1] <= t < w[2]), None)
+
+
 @dataclass
 class MocapCounters:
     sent: int = 0
     dropped: int = 0
     blacked_out: int = 0
     corrupted: int = 0
+    paused: int = 0      # dropped by a --mocap-pause window
+    held: int = 0        # held by a --mocap-burst window and sent at its end
 
 
 class StubWorld:
@@ -204,7 +226,13 @@ class StubWorld:
                 self.unicycles[name] = Unicycle(start[0], start[1], start[2], config)
         self._rng = np.random.default_rng(config.seed)
         self._next_mocap = 0.0
-        self._pending = collections.deque()  # type: Deque[Tuple[float, Pose]]
+        # (release time, sequence, pose), a heap: a burst's held samples go out after
+        # samples of other bodies captured later
+        self._pending = []  # type: List[Tuple[float, int, Pose]]
+        self._pending_seq = 0
+        self._last_release = -math.inf  # jitter delays sends but keeps their order
+        # its own stream, so that turning jitter on changes no pose's noise
+        self._jitter_rng = np.random.default_rng([config.seed, 1])
         self.mocap = MocapCounters()
 
     @property
@@ -224,7 +252,7 @@ class StubWorld:
             self._next_mocap += 1.0 / self.config.mocap_rate
         out = []
         while self._pending and self._pending[0][0] <= self.time + 1e-12:
-            out.append(self._pending.popleft()[1])
+            out.append(heapq.heappop(self._pending)[2])
         return out
 
     def _blacked_out(self, name: str) -> bool:
@@ -239,6 +267,9 @@ class StubWorld:
         for name in self.bodies:
             if self._blacked_out(name):
                 self.mocap.blacked_out += 1
+                continue
+            if in_stream_window(cfg.mocap_pauses, name, self.time) is not None:
+                self.mocap.paused += 1
                 continue
             if cfg.mocap_dropout > 0 and self._rng.random() < cfg.mocap_dropout:
                 self.mocap.dropped += 1
@@ -259,5 +290,15 @@ class StubWorld:
                 x, y, z = corrupt_pose(bad[3], x, y, z)
                 self.mocap.corrupted += 1
             pose = Pose(name, self.time, x, y, z, q[0], q[1], q[2], q[3])
-            self._pending.append((self.time + cfg.mocap_latency, pose))
+            release = self.time + cfg.mocap_latency
+            if cfg.mocap_jitter > 0:
+                release = max(release + self._jitter_rng.uniform(0.0, cfg.mocap_jitter),
+                              self._last_release)
+                self._last_release = release
+            burst = in_stream_window(cfg.mocap_bursts, name, self.time)
+            if burst is not None:
+                release = max(release, burst[2])
+                self.mocap.held += 1
+            heapq.heappush(self._pending, (release, self._pending_seq, pose))
+            self._pending_seq += 1
             self.mocap.sent += 1
