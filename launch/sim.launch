@@ -14,6 +14,7 @@
   <arg name="latency" default="0.0" doc="mocap latency (s)"/>
   <arg name="dropout" default="0.0" doc="probability that a mocap sample is lost"/>
   <arg name="watchdog" default="0.25" doc="robots' command watchdog (s)"/>
+  <arg name="stale_timeout" default="0.1" doc="a pose older than this (s of sim time, whatever the rate) is stale"/>
   <arg name="stub_args" default="" doc="more stub options (e.g. --blackout g1:10:10.5)"/>
   <arg name="command_port" default="7410"/>
   <arg name="mocap_port" default="7411"/>
@@ -47,6 +48,7 @@
     <param name="publish_clock" value="true"/>
     <param name="stamp" value="sender"/>
     <param name="update_frequency" value="$(arg update_frequency)"/>
+    <param name="stale_timeout" value="$(arg stale_timeout)"/>
   </node>
 
   <group>
@@ -54,6 +56,7 @@
           respawn="$(arg respawn)" respawn_delay="$(arg respawn_delay)"
           launch-prefix="bash -c 'sleep $(arg delay_drone); $0 $@'">
       <param name="scenario" value="$(arg scenario)"/>
+      <param name="stale_timeout" value="$(arg stale_timeout)"/>
       <param name="gains" value="$(arg gains)"/>
     </node>
     <node name="g1_controller" pkg="airground_formation" type="ground_controller"
@@ -61,6 +64,7 @@
           launch-prefix="bash -c 'sleep $(arg delay_g1); $0 $@'">
       <param name="role" value="g1"/>
       <param name="scenario" value="$(arg scenario)"/>
+      <param name="stale_timeout" value="$(arg stale_timeout)"/>
       <param name="gains" value="$(arg gains)"/>
       <param name="mode" value="$(arg mode)"/>
     </node>
@@ -69,6 +73,7 @@
           launch-prefix="bash -c 'sleep $(arg delay_g2); $0 $@'">
       <param name="role" value="g2"/>
       <param name="scenario" value="$(arg scenario)"/>
+      <param name="stale_timeout" value="$(arg stale_timeout)"/>
       <param name="gains" value="$(arg gains)"/>
       <param name="mode" value="$(arg mode)"/>
     </node>
@@ -84,6 +89,7 @@
     <node name="formation_monitor" pkg="airground_formation" type="formation_monitor"
           output="screen" required="$(eval float(arg('hold_time')) > 0 or float(arg('duration')) > 0)">
       <param name="scenario" value="$(arg scenario)"/>
+      <param name="stale_timeout" value="$(arg stale_timeout)"/>
       <param name="gains" value="$(arg gains)"/>
       <param name="hold_time" value="$(arg hold_time)"/>
       <param name="mode" value="$(arg mode)"/>

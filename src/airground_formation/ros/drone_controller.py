@@ -16,7 +16,8 @@ from airground_formation.station.start import hold_target
 
 
 def main() -> None:
-    """u_A = K_A z_A at 1/dt on /drone/cmd_attitude; level (0, 0) when the pose is stale."""
+    """u_A = K_A z_A at 1/dt on /drone/cmd_attitude; when the pose is stale, a hover
+    (braking to zero velocity, then level: DroneControllerCore)."""
     rospy.init_node("drone_controller")
     try:
         scenario, gains = params.scenario_and_gains()
@@ -29,7 +30,7 @@ def main() -> None:
     lock = threading.Lock()
     pub = rospy.Publisher("/drone/cmd_attitude", AttitudeCommand, queue_size=1)
     rospy.Subscriber(params.param("pose_topic", params.POSE_TOPIC.format("drone")), PoseStamped,
-                     params.tracker_callback(core.drone, lock), queue_size=1)
+                     params.tracker_callback(core.drone, lock), queue_size=10)
     held = {"state": None}
 
     def on_state(gate):
@@ -53,7 +54,10 @@ def main() -> None:
                 phi, theta, ok = hold.step(now) if held["state"] is not None else (0.0, 0.0,
                                                                                    fresh)
         if not ok:
-            rospy.logwarn_throttle(2.0, "drone_controller: drone pose stale, holding level")
+            active = core if gate.running(now) else hold
+            rospy.logwarn_throttle(2.0, "drone_controller: drone pose stale, %s",
+                                   "braking to a stop" if active.hold == "brake"
+                                   else "holding level")
         msg = AttitudeCommand()
         msg.header.stamp = rospy.Time.now()
         msg.header.frame_id = "flair"
