@@ -12,7 +12,7 @@ import rospy
 import rostest
 from geometry_msgs.msg import Twist
 
-from airground_formation.msg import FormationError
+from airground_formation.msg import FormationError, FormationState
 from airground_formation.study.scenario import load_scenario
 from airground_formation.study.simulation import make_setup, simulate
 
@@ -42,6 +42,11 @@ class HaltTest(unittest.TestCase):
                     state["moving"] = now  # the robots stand still until commanded
             return callback
 
+        def on_state(msg):
+            if msg.state == FormationState.RUNNING and state.get("started") is None:
+                state["started"] = msg.start_time.to_sec()   # every agent starts at it
+
+        rospy.Subscriber("/formation/state", FormationState, on_state, queue_size=5)
         rospy.Subscriber("/formation/error", FormationError, on_error, queue_size=50)
         rospy.Subscriber("/g1/cmd_vel", Twist, on_cmd("g1"), queue_size=100)
         rospy.Subscriber("/g2/cmd_vel", Twist, on_cmd("g2"), queue_size=100)
@@ -54,7 +59,11 @@ class HaltTest(unittest.TestCase):
         hit = state["collision_at"]
         self.assertIsNotNone(hit, "no collision without APF")
         self.assertIsNotNone(state.get("moving"), "the robots never moved")
-        self.assertLess(abs((hit - state["moving"]) - offline.first_collision_time), margin)
+        self.assertIsNotNone(state.get("started"), "the supervisor never started the run")
+        self.assertGreaterEqual(state["moving"], state["started"] - 0.1)  # not before it
+        rospy.loginfo("check_halt: collision %.2f s after the start (offline %.2f s)",
+                      hit - state["started"], offline.first_collision_time)
+        self.assertLess(abs((hit - state["started"]) - offline.first_collision_time), margin)
         for body in ("g1", "g2"):
             after = [(v, w) for t, v, w in cmds[body] if t > hit + 0.2]
             self.assertGreater(len(after), 100)
