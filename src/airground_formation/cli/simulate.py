@@ -14,6 +14,13 @@ modes (Section 4 of the paper):
   disturbed  APF on, d(k) ~ N(0, variance I_6) added to u (variance 0.1 unless --variance)
 A collision (centres within 2 d_Safe = 0.26 m) is reported in every mode.
 
+--start-delay AGENT=SECONDS (drone, g1 or g2; repeatable) holds that agent's controller at
+zero output until SECONDS, as a node starting late would (t-bar still counts from t = 0); it
+overrides the scenario's start_delay. --guard turns on the collision guard on the robots'
+commands (core/guard.py, beyond the paper: off by default, and in the paper's reproduction);
+the JSON then gains guard_active_s (time during which the guard changed a command) and
+guard_infeasible_s (time during which it found no safe command and stopped a robot).
+
 --runs N simulates the seeds SEED..SEED+N-1 as one batch and prints each run and a summary
 (t-bar mean, median, 95th percentile; runs with a collision; runs that never settled).
 --bag and --plot take a single run (the series of a batch are not kept).
@@ -23,6 +30,7 @@ examples:
   %(prog)s --scenario line_segment --mode no_apf --plot line_no_apf.png
   %(prog)s --scenario triangle_right --mode disturbed --runs 1000 --json
   %(prog)s --scenario my_scenario.yaml --gains my_gains.yaml --bag run.bag
+  %(prog)s --scenario line_segment --start-delay g1=1.0 --guard --json
 """
 
 
@@ -39,7 +47,27 @@ def _run_text(setup, res) -> str:
             res.min_center_distance_12, 2 * setup.params.d_safe),
         "  final errors (m): " + ", ".join("{} {:+.4f}".format(n, e) for n, e in
                                            zip(ERROR_COLUMNS, res.final_errors))]
+    if res.guard_active_s is not None:
+        lines.append("  guard: changed a command during {:.2f} s, no safe command during {:.2f} s"
+                     .format(res.guard_active_s, res.guard_infeasible_s))
     return "\n".join(lines)
+
+
+def parse_start_delays(items, base):
+    """``--start-delay AGENT=SECONDS`` items over the scenario's delays ``base``."""
+    from airground_formation.errors import ConfigError
+    from airground_formation.study.scenario import parse_start_delay
+    mapping = {}
+    for item in items or ():
+        agent, sep, seconds = item.partition("=")
+        if not sep:
+            raise AirGroundError("--start-delay {}: expected AGENT=SECONDS (agents: drone, g1, "
+                                 "g2)".format(item))
+        mapping[agent.strip()] = seconds.strip()
+    try:
+        return parse_start_delay(mapping, base=base)
+    except ConfigError as exc:
+        raise AirGroundError("--start-delay: {}: {}".format(exc.key, exc.message)) from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -52,6 +80,10 @@ def run(args: argparse.Namespace) -> int:
     if args.runs > 1 and (args.bag or args.plot):
         raise AirGroundError("--bag and --plot take a single run; drop --runs")
     scenario = load_scenario(args.scenario)
+    if args.start_delay or args.guard:
+        from dataclasses import replace
+        scenario = replace(scenario, guard=scenario.guard or args.guard,
+                           start_delay=parse_start_delays(args.start_delay, scenario.start_delay))
     setup = make_setup(scenario, args.mode, gains_path=args.gains,
                        disturbance_variance=args.variance)
     if args.full_drone:
@@ -120,6 +152,10 @@ def register(sub) -> None:
                      help="gains file from 'gains --out' (default: the scenario's, published)")
     sim.add_argument("--full-drone", action="store_true",
                      help="drone model (3)-(4) with the Z-controller instead of (5)")
+    sim.add_argument("--start-delay", action="append", metavar="AGENT=SECONDS",
+                     help="start that agent's controller late (drone, g1, g2; repeatable)")
+    sim.add_argument("--guard", action="store_true",
+                     help="collision guard on the robots' commands (beyond the paper)")
     sim.add_argument("--json", action="store_true", help="print JSON on stdout")
     sim.add_argument("--bag", metavar="OUT.bag", help="write a ROS 1 bag of the run")
     sim.add_argument("--plot", metavar="OUT.png", help="draw the trajectories (Figs. 6-8)")

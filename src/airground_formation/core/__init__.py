@@ -4,6 +4,7 @@
 * :mod:`.error_system`  the formation error system (6)-(16) and its discretisation
 * :mod:`.control`       the control law (24) for each agent, with the APF added (26)-(28)
 * :mod:`.apf`           artificial potential fields (26)-(28)
+* :mod:`.guard`         collision guard on a robot's (v, omega), beyond the paper
 * :mod:`.settling`      the settling time t-bar of (33)
 * :mod:`.compiled`      optional numba compilation of the elementwise functions
 

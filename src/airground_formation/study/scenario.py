@@ -15,6 +15,10 @@ Schema (README, "Scenario files")::
     jammer: {start: [x, y, theta]} # optional: a fourth robot, an obstacle driven by a person
                                    # (and an optional scripted path: see jammer/script.py)
     obstacle_radius: 0.1           # optional: physical radius of the static obstacles (m)
+    start_delay: {drone: 0.0, g1: 1.0, g2: 0.0}   # optional (s, default 0 each): until its
+                                   # delay has passed, an agent's controller outputs zero
+    guard: false                   # optional: the collision guard (core/guard.py), beyond
+                                   # the paper; off by default (the paper's method)
 
 Unknown keys, missing keys, wrong lengths and non-finite numbers are
 :class:`~airground_formation.errors.ConfigError` naming the key.
@@ -39,7 +43,10 @@ DEFAULT_GAINS = "gains_simulation.yaml"
 
 _REQUIRED = ("name", "duration", "epsilon", "drone", "g1", "g2", "delta_a1", "delta_12",
              "obstacles")
-_OPTIONAL = ("gains", "description", "jammer", "obstacle_radius")
+_OPTIONAL = ("gains", "description", "jammer", "obstacle_radius", "start_delay", "guard")
+
+#: The agents of ``start_delay``, in the order of :attr:`Scenario.start_delay`.
+AGENTS = ("drone", "g1", "g2")
 
 
 @dataclass(frozen=True)
@@ -60,6 +67,26 @@ class Scenario:
     jammer_start: Optional[Tuple[float, float, float]] = None
     obstacle_radius: float = 0.0
     jammer_path: Tuple[JammerLeg, ...] = ()
+    start_delay: Tuple[float, float, float] = (0.0, 0.0, 0.0)   # s: drone, g1, g2
+    guard: bool = False
+
+
+def parse_start_delay(value: Any, source: Optional[str] = None,
+                      base: Tuple[float, float, float] = (0.0, 0.0, 0.0)
+                      ) -> Tuple[float, float, float]:
+    """``{drone: s, g1: s, g2: s}`` (any subset; the others keep ``base``) as a triple."""
+    if value is None:
+        return base
+    if not isinstance(value, Mapping):
+        raise ConfigError("start_delay", "must be a mapping of agent: seconds (agents: {}), "
+                          "got {!r}".format(", ".join(AGENTS), value), source)
+    out = list(base)
+    for agent, seconds in value.items():
+        key = "start_delay.{}".format(agent)
+        if agent not in AGENTS:
+            raise ConfigError(key, "unknown agent (agents: {})".format(", ".join(AGENTS)), source)
+        out[AGENTS.index(agent)] = finite_float(seconds, key, source, nonnegative=True)
+    return out[0], out[1], out[2]
 
 
 def _tuple(vec: np.ndarray) -> tuple:
@@ -107,6 +134,10 @@ def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Sce
         jammer_path = parse_path(data["jammer"].get("path"), source)
     obstacle_radius = finite_float(data.get("obstacle_radius", 0.0), "obstacle_radius", source,
                                    nonnegative=True)
+    start_delay = parse_start_delay(data.get("start_delay"), source)
+    guard = data.get("guard", False)
+    if not isinstance(guard, bool):
+        raise ConfigError("guard", "must be true or false, got {!r}".format(guard), source)
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ConfigError("description", "must be a string", source)
@@ -116,7 +147,8 @@ def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Sce
                     target=FormationTarget(*(_tuple(desired) + _tuple(delta_a1) + _tuple(delta_12))),
                     obstacles=obstacles, gains_path=os.path.normpath(gains_path),
                     description=description, source=source, jammer_start=jammer_start,
-                    obstacle_radius=obstacle_radius, jammer_path=jammer_path)
+                    obstacle_radius=obstacle_radius, jammer_path=jammer_path,
+                    start_delay=start_delay, guard=guard)
 
 
 def resolve_scenario_path(name_or_file: str) -> str:

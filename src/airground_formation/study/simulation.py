@@ -8,6 +8,10 @@ clipping; APF between points R; the collision test on the centres of rotation;
 the disturbance d(k) of (15) added to u before the FL inverse, from one seeded
 generator per run.
 
+Beyond the paper, both off by default: per-agent start delays (a controller outputs zero
+until its delay has passed, as a node starting late would) and the collision guard of
+:mod:`airground_formation.core.guard` on each robot's command after the paper's law.
+
 The per-step loop (:func:`_run_kernel`) calls the same control-law functions
 the controller nodes call (:mod:`airground_formation.core.control`); with numba
 installed it is compiled together with them, otherwise it runs as Python.
@@ -21,9 +25,9 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from airground_formation.core import control, models
+from airground_formation.core import control, guard, models
 from airground_formation.core.compiled import elementwise, python_version_of
-from airground_formation.core.control import GroundLimits
+from airground_formation.core.control import FormationTarget, GroundLimits
 from airground_formation.errors import ConfigError
 from airground_formation.synthesis.gains import ControllerGains, load_controller_gains
 from airground_formation.study.scenario import Scenario
@@ -50,6 +54,17 @@ class PhysicalParams:
 
 
 @dataclass(frozen=True)
+class GuardParams:
+    """Constants of the collision guard (:mod:`airground_formation.core.guard`)."""
+
+    gain: float = guard.DEFAULT_GAIN                # 1/s, gamma of the barrier condition
+    projection: float = 0.0                         # m, l: 0 = on the centres directly
+    omega_weight: Optional[float] = None            # m^2; None: R^2 (the change at R)
+    priority_margin: float = guard.PRIORITY_MARGIN  # m, G2 keeps it beyond G1's limit
+    clearance: float = guard.CLEARANCE              # m, added to every limit
+
+
+@dataclass(frozen=True)
 class SimulationSetup:
     """Everything a run needs besides its seed."""
 
@@ -59,6 +74,7 @@ class SimulationSetup:
     limits: GroundLimits = GroundLimits()
     params: PhysicalParams = PhysicalParams()
     full_drone_model: bool = False
+    guard: GuardParams = GuardParams()
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -89,25 +105,56 @@ def make_setup(scenario: Scenario, mode: str = "ideal", gains_path: Optional[str
 
 
 @elementwise
-def _run_kernel(x0, noise, n_steps, dt, g, feedback, k_1, k_2, target, limits, obs_x, obs_y,
+def _run_kernel(x0, noise, n_steps, dt, g, feedback, k_1, k_2, targets, limits, obs_x, obs_y,
                 apf_enabled, halt_on_collision, collision_distance, full_drone, drone_mass,
-                errors_out, d12_out, traj_out):
+                delay_steps, guard_enabled, guard_params, errors_out, d12_out, traj_out,
+                guard_out):
     """Step the fleet for each run of the batch; see the module docstring.
 
     x0[n] = (drone x, y, vx, vy, g1 x, y, theta, g2 x, y, theta), world frame.
     noise: [N, n_steps, 6] input disturbances, or [N, 0, 6] for none.
+    targets[n]: the six numbers of :class:`FormationTarget` of run n.
+    delay_steps[n] = (drone, g1, g2): an agent's controller outputs zero before that step.
+    guard_params = (gain, projection, omega_weight, G1-G2 limit, G2's priority margin,
+    obstacle limit) for :func:`airground_formation.core.guard.guard_command`.
     errors_out: [N, n_steps + 1, 6]; d12_out: [N, n_steps + 1]; traj_out:
-    [N or 0, n_steps + 1, 16] (columns TRAJECTORY_COLUMNS).
+    [N or 0, n_steps + 1, 16] (columns TRAJECTORY_COLUMNS); guard_out[n] = (steps at
+    which a guard changed a command, steps at which a guard found no safe command).
     """
     n_runs = x0.shape[0]
     noisy = noise.shape[1] > 0
     record = traj_out.shape[0] > 0
     r = limits.r
+    n_obs = obs_x.shape[0]
+    # The bodies each robot's guard sees: the other robot first, then the obstacles.
+    others_x = np.zeros(n_obs + 1)
+    others_y = np.zeros(n_obs + 1)
+    others_vx = np.zeros(n_obs + 1)
+    others_vy = np.zeros(n_obs + 1)
+    others_heading = np.zeros(n_obs + 1)
+    speed_1 = np.zeros(n_obs + 1)        # G1 takes G2's estimated velocity
+    speed_2 = np.zeros(n_obs + 1)        # G2 takes any command G1 may give: |v| <= v_max
+    speed_2[0] = limits.v_max
+    others_limit = np.zeros(n_obs + 1)
+    margins_1 = np.zeros(n_obs + 1)      # G1 yields to G2 only as a last resort
+    margins_2 = np.zeros(n_obs + 1)      # G2 yields first: it keeps a margin beyond G1
+    others_limit[0] = guard_params[3]
+    margins_2[0] = guard_params[4]
+    for j in range(n_obs):
+        others_x[j + 1] = obs_x[j]
+        others_y[j + 1] = obs_y[j]
+        others_limit[j + 1] = guard_params[5]
     for n in range(n_runs):
+        target = FormationTarget(targets[n, 0], targets[n, 1], targets[n, 2], targets[n, 3],
+                                 targets[n, 4], targets[n, 5])
         ax, ay, avx, avy = x0[n, 0], x0[n, 1], x0[n, 2], x0[n, 3]
         x1, y1, th1 = x0[n, 4], x0[n, 5], x0[n, 6]
         x2, y2, th2 = x0[n, 7], x0[n, 8], x0[n, 9]
+        # Previous centres, for the velocity estimates the guards use (at rest before t=0).
+        px1, py1, px2, py2 = x1, y1, x2, y2
         halted = False
+        guard_out[n, 0] = 0
+        guard_out[n, 1] = 0
         for k in range(n_steps + 1):
             # Measurements and the six errors of (33) at sample k.
             r1x, r1y = models.point_ahead(x1, y1, th1, r)
@@ -134,6 +181,48 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, k_1, k_2, target, limits, o
                                               limits, dt, apf_enabled, d[2], d[3])
             v2, w2, _, _ = control.g2_command(th2, r2x, r2y, r1x, r1y, target, k_2, obs_x,
                                               obs_y, limits, dt, apf_enabled, d[4], d[5])
+            # A controller that has not started yet outputs zero (a node starting late).
+            if k < delay_steps[n, 0]:
+                phi, theta = 0.0, 0.0
+            started_1 = k >= delay_steps[n, 1]
+            started_2 = k >= delay_steps[n, 2]
+            if not started_1:
+                v1, w1 = 0.0, 0.0
+            if not started_2:
+                v2, w2 = 0.0, 0.0
+            if guard_enabled:
+                # Each robot's guard (core/guard.py): the other's centre, its velocity
+                # estimated from the last two samples and its heading; G1 takes G2 at its
+                # estimate, G2 takes G1 at its worst case (any |v| <= v_max along G1's
+                # heading) and keeps the priority margin; the obstacles at rest.
+                changed = False
+                stuck = False
+                if started_1:
+                    others_x[0], others_y[0] = x2, y2
+                    others_vx[0], others_vy[0] = (x2 - px2) / dt, (y2 - py2) / dt
+                    others_heading[0] = th2
+                    v1, w1, act, ok = guard.guard_command(
+                        x1, y1, th1, v1, w1, others_x, others_y, others_vx, others_vy,
+                        others_heading, speed_1, others_limit, margins_1, limits.v_max,
+                        limits.omega_max, dt, guard_params[0], guard_params[1],
+                        guard_params[2])
+                    changed = changed or act
+                    stuck = stuck or not ok
+                if started_2:
+                    others_x[0], others_y[0] = x1, y1
+                    others_vx[0], others_vy[0] = (x1 - px1) / dt, (y1 - py1) / dt
+                    others_heading[0] = th1
+                    v2, w2, act, ok = guard.guard_command(
+                        x2, y2, th2, v2, w2, others_x, others_y, others_vx, others_vy,
+                        others_heading, speed_2, others_limit, margins_2, limits.v_max,
+                        limits.omega_max, dt, guard_params[0], guard_params[1],
+                        guard_params[2])
+                    changed = changed or act
+                    stuck = stuck or not ok
+                if changed:
+                    guard_out[n, 0] += 1
+                if stuck:
+                    guard_out[n, 1] += 1
             if halted:
                 v1, w1, v2, w2 = 0.0, 0.0, 0.0, 0.0
             if record:
@@ -155,6 +244,7 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, k_1, k_2, target, limits, o
             acc_x, acc_y = models.flair_to_world(acc_xf, acc_yf)
             ax, ay = ax + dt * avx, ay + dt * avy
             avx, avy = avx + dt * acc_x, avy + dt * acc_y
+            px1, py1, px2, py2 = x1, y1, x2, y2
             x1, y1, th1 = models.unicycle_step(x1, y1, th1, v1, w1, dt)
             x2, y2, th2 = models.unicycle_step(x2, y2, th2, v2, w2, dt)
 
@@ -187,17 +277,23 @@ class RunResult:
     errors: Optional[np.ndarray] = None
     center_distance_12: Optional[np.ndarray] = None
     trajectory: Optional[np.ndarray] = None
+    guard_active_s: Optional[float] = None       # None: the guard was off
+    guard_infeasible_s: Optional[float] = None
 
     @property
     def formation_reached(self) -> bool:
         return self.t_bar is not None
 
     def as_dict(self) -> Dict[str, object]:
-        return {"seed": self.seed, "t_bar": self.t_bar, "t_bar_1": self.t_bar_1,
-                "t_bar_2": self.t_bar_2, "formation_reached": self.formation_reached,
-                "collided": self.collided, "first_collision_time": self.first_collision_time,
-                "min_center_distance_12": self.min_center_distance_12,
-                "final_errors": self.final_errors}
+        out = {"seed": self.seed, "t_bar": self.t_bar, "t_bar_1": self.t_bar_1,
+               "t_bar_2": self.t_bar_2, "formation_reached": self.formation_reached,
+               "collided": self.collided, "first_collision_time": self.first_collision_time,
+               "min_center_distance_12": self.min_center_distance_12,
+               "final_errors": self.final_errors}  # type: Dict[str, object]
+        if self.guard_active_s is not None:
+            out["guard_active_s"] = self.guard_active_s
+            out["guard_infeasible_s"] = self.guard_infeasible_s
+        return out
 
 
 def _opt_time(times: np.ndarray, index: int) -> Optional[float]:
@@ -223,16 +319,39 @@ def summarize_series(times: np.ndarray, errors: np.ndarray, d12: np.ndarray, eps
     return results
 
 
+def delay_steps(delays, dt: float) -> np.ndarray:
+    """Start delays (s) as the first step at which each controller runs: ceil(delay / dt)."""
+    arr = np.asarray(delays, dtype=float)
+    return np.ceil(arr / dt - 1e-9).astype(np.int64).clip(min=0)
+
+
+def guard_parameters(setup: SimulationSetup) -> np.ndarray:
+    """The kernel's ``guard_params`` (see :func:`_run_kernel`)."""
+    gp = setup.guard
+    weight = setup.limits.r ** 2 if gp.omega_weight is None else gp.omega_weight
+    d_safe = setup.params.d_safe
+    return np.array([gp.gain, gp.projection, weight, 2.0 * d_safe + gp.clearance,
+                     gp.priority_margin, setup.scenario.obstacle_radius + d_safe + gp.clearance],
+                    dtype=float)
+
+
 def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None,
              keep_series: bool = False, chunk: int = 64,
              progress: Optional[Callable[[int, int], None]] = None,
-             kernel=None) -> List[RunResult]:
+             kernel=None, initial_states: Optional[np.ndarray] = None,
+             targets: Optional[np.ndarray] = None,
+             start_delays: Optional[np.ndarray] = None) -> List[RunResult]:
     """Run the scenario once per seed (``[None]``: one run; seeds matter only when disturbed).
 
     ``keep_series`` keeps the time series and trajectories of every run
     (memory grows with the number of runs); without it only the summaries are
     kept and the batch is processed ``chunk`` runs at a time. ``kernel``
     replaces the stepping loop (the benchmark passes the plain-Python one).
+
+    The start delays and the guard are the scenario's (``start_delay``, ``guard``).
+    A batch may vary the runs: ``initial_states`` [N, 10] (as :func:`initial_state`),
+    ``targets`` [N, 6] (the fields of :class:`FormationTarget`) and ``start_delays``
+    [N, 3] (s: drone, g1, g2), one row per seed, replace the scenario's.
     """
     seeds = [None] if seeds is None else list(seeds)
     n_steps = setup.n_steps
@@ -243,19 +362,33 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
     if disturbed and any(s is None for s in seeds):
         raise ConfigError("seed", "a disturbed run needs a seed")
     sc = setup.scenario
+    n_runs = len(seeds)
+
+    def per_run(given, default, width, name):
+        if given is None:
+            return np.tile(np.asarray(default, dtype=float), (n_runs, 1))
+        arr = np.asarray(given, dtype=float)
+        if arr.shape != (n_runs, width):
+            raise ValueError("{} must be [{}, {}], got {}".format(name, n_runs, width, arr.shape))
+        return arr
+    all_x0 = per_run(initial_states, initial_state(sc), 10, "initial_states")
+    all_targets = per_run(targets, tuple(sc.target), 6, "targets")
+    all_delays = delay_steps(per_run(start_delays, sc.start_delay, 3, "start_delays"), dt)
     obs_x, obs_y = control.obstacle_arrays(sc.obstacles)
     feedback = control.drone_feedback_matrix(setup.gains)
     k_1 = np.ascontiguousarray(setup.gains.k_1)
     k_2 = np.ascontiguousarray(setup.gains.k_2)
-    x_init = initial_state(sc)
     times = np.arange(n_steps + 1) * dt
     collision_distance = 2.0 * setup.params.d_safe
+    guard_params = guard_parameters(setup)
     run = kernel or _run_kernel
     results = []  # type: List[RunResult]
-    for start in range(0, len(seeds), chunk):
+    for start in range(0, n_runs, chunk):
         part = seeds[start:start + chunk]
         m = len(part)
-        x0 = np.tile(x_init, (m, 1))
+        x0 = np.ascontiguousarray(all_x0[start:start + m])
+        tg = np.ascontiguousarray(all_targets[start:start + m])
+        dl = np.ascontiguousarray(all_delays[start:start + m])
         if disturbed:
             noise = np.stack([disturbance(s, n_steps, setup.params.disturbance_variance)
                               for s in part])
@@ -264,18 +397,22 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
         errors = np.empty((m, n_steps + 1, 6))
         d12 = np.empty((m, n_steps + 1))
         traj = np.empty((m if keep_series else 0, n_steps + 1, len(TRAJECTORY_COLUMNS)))
-        run(x0, noise, n_steps, dt, setup.gains.model.g, feedback, k_1, k_2, sc.target,
+        guard_counts = np.zeros((m, 2), dtype=np.int64)
+        run(x0, noise, n_steps, dt, setup.gains.model.g, feedback, k_1, k_2, tg,
             setup.limits, obs_x, obs_y, setup.mode != "no_apf", setup.mode == "no_apf",
             collision_distance, setup.full_drone_model, setup.params.drone_mass,
-            errors, d12, traj)
+            dl, sc.guard, guard_params, errors, d12, traj, guard_counts)
         chunk_results = summarize_series(times, errors, d12, sc.epsilon, collision_distance, part)
-        if keep_series:
-            for n, res in enumerate(chunk_results):
+        for n, res in enumerate(chunk_results):
+            if sc.guard:
+                res.guard_active_s = float(guard_counts[n, 0] * dt)
+                res.guard_infeasible_s = float(guard_counts[n, 1] * dt)
+            if keep_series:
                 res.times, res.errors, res.center_distance_12 = times, errors[n], d12[n]
                 res.trajectory = traj[n]
         results.extend(chunk_results)
         if progress is not None:
-            progress(start + m, len(seeds))
+            progress(start + m, n_runs)
     return results
 
 
