@@ -20,6 +20,7 @@
   <arg name="stale_timeout" default="0.1"/>
   <arg name="hold_time" default="0" doc="end the launch once the formation held this long (s); 0: never"/>
   <arg name="duration" default="0" doc="end the launch after this many seconds of formation data; 0: never"/>
+  <arg name="guard" default="true" doc="the collision guard on the robots' commands (beyond the paper; docs/safety.md)"/>
   <arg name="auto_start" default="false" doc="false: the operator starts with 'rosservice call /formation/start' once every agent is ready; true: start as soon as they are"/>
   <arg name="stop_drone" default="hover" doc="what the drone does on /formation/stop: hover or land"/>
 
@@ -43,6 +44,7 @@
     <param name="gains" value="$(arg gains)"/>
     <param name="mode" value="$(arg mode)"/>
     <param name="stale_timeout" value="$(arg stale_timeout)"/>
+    <param name="guard" value="$(arg guard)"/>
   </node>
   <node name="g2_controller" pkg="airground_formation" type="ground_controller" respawn="true">
     <param name="role" value="g2"/>
@@ -50,6 +52,7 @@
     <param name="gains" value="$(arg gains)"/>
     <param name="mode" value="$(arg mode)"/>
     <param name="stale_timeout" value="$(arg stale_timeout)"/>
+    <param name="guard" value="$(arg guard)"/>
   </node>
   <node name="formation_supervisor" pkg="airground_formation" type="formation_supervisor"
         output="screen">

@@ -11,7 +11,8 @@
   to rest within one watchdog period and the drone to a hover, and /formation/start
   resumes the run, which reaches the formation again.
 * no_barrier (the launch's start_barrier:=false): a robot moves before the late
-  controller's first command; the test shows the barrier is what prevents it.
+  controller's first command (the barrier is what prevents it), and the collision guard
+  still keeps G1 and G2 apart over the next ~watch seconds.
 
 Times are the stub's simulated time (/clock); pose stamps are the stub's.
 """
@@ -74,6 +75,18 @@ class StartTest(unittest.TestCase):
                           "%s", late, late_first, early)
             self.assertTrue(early, "without the barrier no robot moved before {}'s controller "
                                    "was up: the test cannot show the barrier".format(late))
+            # The collision guard (on by default) keeps them apart all the same, over the
+            # next ~watch s. (Whether the formation is then reached is not asserted: from
+            # such a start the guard may hold both robots at their limit, a deadlock that
+            # docs/safety.md counts; the barrier is what keeps a run out of it.)
+            watch = float(rospy.get_param("~watch", 30.0))
+            log.wait_for(lambda lg: rospy.get_time() >= late_first + watch, wall_timeout)
+            with log.lock:
+                d12, when = log.min_distance("g1", "g2")
+                reached = log.held_after(0.0, hold)
+            rospy.loginfo("check_start no_barrier: min centre distance G1-G2 %.3f m at %s s "
+                          "over %.0f s; formation held at %s", d12, when, watch, reached)
+            self.assertGreater(d12, 0.26, "G1 and G2 collided")
             return
 
         self.assertTrue(log.wait_for(lambda lg: any(s[0] == FormationState.RUNNING

@@ -10,12 +10,13 @@ from std_msgs.msg import Bool
 from airground_formation.core.control import GroundLimits
 from airground_formation.msg import ObstacleArray
 from airground_formation.ros import params
-from airground_formation.station.controllers import GroundControllerCore
+from airground_formation.station.controllers import GroundControllerCore, GuardSettings
 
 
 def main() -> None:
     """One unicycle (~role g1 or g2) at 1/dt on /<role>/cmd_vel; zero when an input is
-    stale, before the supervisor's start and after an emergency stop."""
+    stale, before the supervisor's start and after an emergency stop. With ~guard the
+    command passes the collision guard (station.controllers.GroundControllerCore)."""
     rospy.init_node("ground_controller")
     role = params.param("role", "g1")
     try:
@@ -30,8 +31,15 @@ def main() -> None:
             raise ValueError("~mode must be ideal or no_apf, got {!r}".format(mode))
         if role not in ("g1", "g2"):
             raise ValueError("~role must be g1 or g2, got {!r}".format(role))
+        settings = None
+        if params.param("guard", False):
+            settings = GuardSettings(
+                d_safe=params.number("d_safe", 0.13, positive=True),
+                cone_radius=params.number("cone_radius", scenario.obstacle_radius,
+                                          nonnegative=True),
+                jammer_radius=params.number("jammer_radius", 0.13, nonnegative=True))
         core = GroundControllerCore(role, gains, scenario.target, limits, params.pose_limits(),
-                                    apf_enabled=mode != "no_apf")
+                                    apf_enabled=mode != "no_apf", guard_settings=settings)
         core.set_obstacles(scenario.obstacles, 0.0, static=True)  # cones: from the scenario
     except Exception as exc:
         params.fatal("ground_controller", exc)
@@ -42,6 +50,10 @@ def main() -> None:
                      queue_size=1)
     rospy.Subscriber(params.POSE_TOPIC.format(reference), PoseStamped,
                      params.tracker_callback(core.reference, lock), queue_size=1)
+    if settings is not None:   # the guard keeps the other robot's centre at its limit
+        other = "g2" if role == "g1" else "g1"
+        rospy.Subscriber(params.POSE_TOPIC.format(other), PoseStamped,
+                         params.tracker_callback(core.other, lock), queue_size=10)
 
     def on_obstacles(msg):
         # static cones come from the scenario itself, so a late obstacles node cannot hide them
@@ -70,6 +82,10 @@ def main() -> None:
             v, w, ok = core.step(now) if gate.running(now) else (0.0, 0.0, True)
         if not ok:
             rospy.logwarn_throttle(2.0, "%s: input pose stale, stopping", role)
+        elif settings is not None and not core.guard_feasible:
+            rospy.logwarn_throttle(1.0, "%s: guard: no safe command, stopping", role)
+        elif settings is not None and core.guard_active:
+            rospy.loginfo_throttle(2.0, "%s: guard changed the command", role)
         msg = Twist()
         msg.linear.x, msg.angular.z = v, w
         pub.publish(msg)
