@@ -73,7 +73,9 @@ def test_the_stop_is_always_accepted_and_a_start_resumes_with_t0_kept():
 
 def test_the_gate_opens_at_the_start_time_only_and_closes_on_a_stop():
     gate = StartGate()
-    assert not gate.running(0.0) and not gate.stopped
+    assert not gate.running(0.0) and not gate.stopped and not gate.ready_to_start
+    gate.update(RunState.WAITING, 0.0, 0.0)
+    assert gate.ready_to_start and not gate.running(0.0)
     gate.update(RunState.RUNNING, 2.0, 2.0)
     assert not gate.running(1.99) and gate.running(2.0)
     gate.update(RunState.STOPPED, 2.0, 2.0)

@@ -91,7 +91,7 @@ def main() -> None:
         pub.publish(msg)
         count["ticks"] += 1
         if count["ticks"] % 5 == 0:
-            ready(fresh)
+            ready(fresh and gate.ready_to_start)
 
     params.timer(gains.model.dt, tick)
     rospy.spin()

@@ -2,13 +2,14 @@
 
 Collects each controller's readiness (``/formation/ready/<agent>``), and with
 ``~recorder`` set, waits until that node has subscribed to every topic of
-``~record_topics``; publishes the run's state, latched, on ``/formation/state``
+``~record_topics`` and is connected to each topic's publishers; publishes the run's state, latched, on ``/formation/state``
 (FormationState). ``~auto_start`` starts as soon as all are ready; otherwise the
 operator starts with ``/formation/start`` (std_srvs/Trigger), refused with the reason
 while something is not ready. ``/formation/stop`` (Trigger) is the emergency stop.
 """
 
 import threading
+import xmlrpc.client
 
 import rosgraph
 import rospy
@@ -20,14 +21,30 @@ from airground_formation.ros import params
 from airground_formation.station.start import AGENTS, RunState, StartSupervisor
 
 
-def _subscribed(master, node, topics):
-    """True when ``node`` subscribes to every one of ``topics`` (the master's view)."""
+def _recording(master, node, topics):
+    """True when ``node`` (the recorder) subscribes to every one of ``topics`` and is
+    connected to every publisher each has now: the master's view of the subscriptions,
+    and the recorder's own bus information (getBusInfo) for the connections, so that
+    the first message after the start reaches the bag (a subscription the master knows
+    of may not be connected yet)."""
     try:
-        _, subscribers, _ = master.getSystemState()
-    except Exception:  # the master is busy or going down: not yet
+        publishers, subscribers, _ = master.getSystemState()
+        subs = {topic: set(nodes) for topic, nodes in subscribers}
+        if not all(node in subs.get(topic, ()) for topic in topics):
+            return False
+        pubs = {topic: set(nodes) for topic, nodes in publishers}
+        code, _, bus = xmlrpc.client.ServerProxy(master.lookupNode(node)).getBusInfo(
+            rospy.get_name())
+    except Exception:  # the master or the recorder is busy, starting or going down
         return False
-    subs = {topic: set(nodes) for topic, nodes in subscribers}
-    return all(node in subs.get(topic, ()) for topic in topics)
+    if code != 1:
+        return False
+    connected = {}
+    for row in bus:   # [id, peer, direction, transport, topic, connected, ...]
+        if len(row) >= 6 and row[2] == "i" and row[5]:
+            connected[row[4]] = connected.get(row[4], 0) + 1
+    return all(connected.get(topic, 0) >= len(pubs.get(topic, set()) - {node})
+               for topic in topics)
 
 
 def main() -> None:
@@ -97,7 +114,7 @@ def main() -> None:
 
     def tick(_event):
         waiting = core.state == RunState.WAITING
-        recorded = bool(recorder) and waiting and _subscribed(master, recorder, topics)
+        recorded = bool(recorder) and waiting and _recording(master, recorder, topics)
         with lock:
             if recorder and waiting:   # once it has subscribed, it stays (and a resume
                 core.recorder_ready(recorded)  # after a stop does not wait for it again)

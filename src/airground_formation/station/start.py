@@ -134,8 +134,17 @@ class StartGate:
         self.state = RunState.WAITING
         self.start_time = None  # type: Optional[float]
         self.resume_time = None  # type: Optional[float]
+        self.heard = False   # a word of the supervisor has arrived (the link to it is up)
+
+    @property
+    def ready_to_start(self) -> bool:
+        """Whether this agent can take a start now: it hears the supervisor, so the start
+        time reaches it in time (START_LEAD) and not when a late link connects. An agent
+        reports itself ready only then."""
+        return self.heard or not self.enabled
 
     def update(self, state: int, start_time: float, resume_time: Optional[float] = None) -> None:
+        self.heard = True
         self.state = RunState(state)
         self.start_time = start_time if self.state != RunState.WAITING else None
         self.resume_time = resume_time if resume_time is not None else self.start_time
