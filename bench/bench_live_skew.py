@@ -43,26 +43,33 @@ def _free_port():
 
 
 def read_bag(path):
-    """(start_time, poses {body: [(stamp, x, y)]}, commands {robot: [(t, v, w)]})."""
+    """(start_time, poses {body: [(stamp, x, y)]}, commands {robot: [(t, v, w)]}): the
+    poses with the package's streaming reader, the rest (few messages) with rosbags."""
     from rosbags.rosbag1 import Reader
+    from airground_formation.analysis.bagfile import PoseStreams
     from airground_formation.study.bags import typestore
     store = typestore()
-    start, poses, cmds = None, {b: [] for b in ("drone", "g1", "g2")}, {"g1": [], "g2": []}
+    topics = {"/vrpn_client_node/{}/pose".format(b): b for b in ("drone", "g1", "g2")}
+    poses = {b: [] for b in topics.values()}
+
+    def on_block(topic, rows):   # columns: bag_time, stamp, x, y, ...
+        poses[topics[topic]].extend((float(r[1]), float(r[2]), float(r[3])) for r in rows)
+
+    PoseStreams(path, topics, on_block).read()
+    start, cmds = None, {"g1": [], "g2": []}
     with Reader(path) as reader:
-        for conn, t_ns, raw in reader.messages():
-            topic = conn.topic
-            if topic == "/formation/state":
-                msg = store.deserialize_ros1(raw, conn.msgtype)
+        wanted = [c for c in reader.connections
+                  if c.topic in ("/formation/state", "/g1/cmd_vel", "/g2/cmd_vel")]
+        for conn, t_ns, raw in reader.messages(connections=wanted):
+            msg = store.deserialize_ros1(raw, conn.msgtype)
+            if conn.topic == "/formation/state":
                 if msg.state == 1 and start is None:
                     start = msg.start_time.sec + msg.start_time.nanosec * 1e-9
-            elif topic.startswith("/vrpn_client_node/") and topic.split("/")[2] in poses:
-                msg = store.deserialize_ros1(raw, conn.msgtype)
-                stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-                p = msg.pose.position
-                poses[topic.split("/")[2]].append((stamp, p.x, p.y))
-            elif topic in ("/g1/cmd_vel", "/g2/cmd_vel"):
-                msg = store.deserialize_ros1(raw, conn.msgtype)
-                cmds[topic.split("/")[1]].append((t_ns * 1e-9, msg.linear.x, msg.angular.z))
+            else:
+                cmds[conn.topic.split("/")[1]].append((t_ns * 1e-9, msg.linear.x,
+                                                       msg.angular.z))
+    for rows in poses.values():
+        rows.sort()
     return start, poses, cmds
 
 
@@ -109,6 +116,8 @@ def run_one(k, shape, delays, rate, extra, workdir, env):
         row["error"] = "no bag ({})".format(os.listdir(bag_dir))
         return row
     row.update(evaluate(*read_bag(bags[0])))
+    from airground_formation.analysis.bag_analysis import guard_active_time
+    row["guard_active_s"] = guard_active_time(bags[0])
     return row
 
 
@@ -132,11 +141,11 @@ def main(argv=None):
             row = run_one(k, shape, delays, args.rate, args.launch_args.split(), workdir, env)
             rows.append(row)
             print("run {:2d} {:15s} delays {} -> start {} moved-early {} first-cmd spread {} "
-                  "min d12 {} held {} ({} s)".format(
+                  "min d12 {} guard {} s held {} ({} s)".format(
                       k, shape, row["delays"], row.get("start"), row.get("moved_before_start"),
                       row.get("first_command_spread"),
                       "{:.3f}".format(row["min_d12"]) if "min_d12" in row else "-",
-                      row["held"], row["wall_s"]), flush=True)
+                      row.get("guard_active_s"), row["held"], row["wall_s"]), flush=True)
     ok = [r for r in rows if "error" not in r]
     summary = {
         "runs": len(rows), "read": len(ok),
@@ -149,6 +158,7 @@ def main(argv=None):
                                          if r["first_command_spread"] is not None),
                                         default=None),
         "control_period": CONTROL_PERIOD,
+        "guard_engaged": sum(1 for r in ok if r.get("guard_active_s")),
     }
     print("summary: " + json.dumps(summary))
     if args.json:

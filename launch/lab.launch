@@ -60,7 +60,8 @@
     <param if="$(arg record)" name="recorder" value="/recorder"/>
     <rosparam if="$(arg record)" param="record_topics">[/vrpn_client_node/drone/pose,
       /vrpn_client_node/g1/pose, /vrpn_client_node/g2/pose, /vrpn_client_node/jammer/pose,
-      /drone/cmd_attitude, /g1/cmd_vel, /g2/cmd_vel, /jammer/cmd_vel, /formation/error,
+      /drone/cmd_attitude, /g1/cmd_vel, /g2/cmd_vel, /g1/guard, /g2/guard, /jammer/cmd_vel,
+      /formation/error,
       /formation/state, /formation/obstacle_distances, /obstacles, /bridge/drone/status,
       /bridge/g1/status, /bridge/g2/status]</rosparam>
   </node>
@@ -88,7 +89,8 @@
   <node if="$(arg record)" name="recorder" pkg="rosbag" type="record"
         args="-o $(arg bag_dir)/$(arg scenario) /vrpn_client_node/drone/pose
               /vrpn_client_node/g1/pose /vrpn_client_node/g2/pose /vrpn_client_node/jammer/pose
-              /drone/cmd_attitude /g1/cmd_vel /g2/cmd_vel /jammer/cmd_vel /formation/error
+              /drone/cmd_attitude /g1/cmd_vel /g2/cmd_vel /g1/guard /g2/guard /jammer/cmd_vel
+              /formation/error
               /formation/state /formation/obstacle_distances /obstacles /bridge/drone/status
               /bridge/g1/status /bridge/g2/status"/>
   <node if="$(arg rviz)" name="rviz" pkg="rviz" type="rviz"

@@ -32,7 +32,8 @@
   <arg name="delay_g2" default="0" doc="seconds by which G2's controller's process start is delayed (tests)"/>
   <arg name="record_topics" value="/vrpn_client_node/drone/pose /vrpn_client_node/g1/pose
               /vrpn_client_node/g2/pose /vrpn_client_node/jammer/pose /drone/cmd_attitude
-              /g1/cmd_vel /g2/cmd_vel /jammer/cmd_vel /formation/error /formation/state
+              /g1/cmd_vel /g2/cmd_vel /g1/guard /g2/guard /jammer/cmd_vel /formation/error
+              /formation/state
               /formation/obstacle_distances /obstacles /bridge/drone/status /bridge/g1/status
               /bridge/g2/status"/>
 

@@ -280,3 +280,26 @@ def test_obstacle_distances_and_clearances_have_known_values(tmp_path):
     assert res.min_obstacle_clearance["g2"]["jammer"] == pytest.approx(0.4 - 0.13 - 0.13,
                                                                        abs=0.011)
     assert "clearance" in json.dumps(res.as_dict())
+
+
+def test_guard_active_time_is_the_union_of_both_robots_active_ticks(tmp_path):
+    """/g1/guard and /g2/guard (std_msgs/Bool per control tick, as the controllers publish
+    with the guard on): G1 active for 50 ticks, G2 for 50 ticks of which 25 overlap."""
+    store = typestore()
+    bool_type = "std_msgs/msg/Bool"
+    Bool = store.types[bool_type]
+    extra = []
+    for k in range(200):
+        t = 100.0 + k * 0.02
+        extra.append((t, "/g1/guard", bool_type, Bool(data=20 <= k < 70)))
+        extra.append((t, "/g2/guard", bool_type, Bool(data=45 <= k < 95)))
+    path = str(tmp_path / "guard.bag")
+    hand_bag(path, 0.0, extra=extra)
+    res = analyze_bag(path, SC)
+    assert res.guard_active_s == pytest.approx(75 * 0.02)
+    assert res.as_dict()["guard_active_s"] == pytest.approx(1.5)
+    assert analyze_bag(path, SC, start=1.0).guard_active_s == pytest.approx(45 * 0.02)
+    plain = str(tmp_path / "plain.bag")
+    hand_bag(plain, 0.0)
+    assert analyze_bag(plain, SC).guard_active_s is None
+    assert "guard_active_s" not in analyze_bag(plain, SC).as_dict()

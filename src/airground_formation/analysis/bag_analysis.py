@@ -86,6 +86,7 @@ class BagAnalysis:
     plot_jammer_xy: np.ndarray
     report: ReadReport = field(default_factory=ReadReport)
     window: Tuple[Optional[float], Optional[float]] = (None, None)
+    guard_active_s: Optional[float] = None   # None: the run had no guard topics
 
     @property
     def formation_reached(self) -> bool:
@@ -107,6 +108,7 @@ class BagAnalysis:
             "min_obstacle_clearance": self.min_obstacle_clearance,
             "final_errors": [float(e) for e in self.final_errors],
             "epsilon": self.epsilon, "samples": self.samples, "start": self.start,
+            **({} if self.guard_active_s is None else {"guard_active_s": self.guard_active_s}),
             "end": self.end, "window": list(self.window),
             "recovered": {"messages": rep.messages, "chunks": rep.chunks,
                           "truncated": rep.truncated, "unreadable_chunks": rep.unreadable_chunks,
@@ -294,6 +296,36 @@ class _Analysis:
                                      + ["{:.6g}".format(d12[k])])
 
 
+#: The controllers publish, with the collision guard on, std_msgs/Bool on these at every
+#: control tick: True when the guard changed the paper's command.
+GUARD_TOPICS = ("/g1/guard", "/g2/guard")
+GUARD_TICK = 0.02  # s, the controllers' period
+
+
+def guard_active_time(path: str, start: Optional[float] = None,
+                      end: Optional[float] = None) -> Optional[float]:
+    """Seconds during which the guard of G1 or G2 changed its robot's command (the union
+    of their active ticks, GUARD_TICK each), by record time, within the window
+    [start, end) in s from the bag's first message; None when the bag has no guard topic
+    (the guard was off) or cannot be read for it."""
+    from rosbags.rosbag1 import Reader
+    ticks = set()
+    try:
+        with Reader(path) as reader:
+            conns = [c for c in reader.connections if c.topic in GUARD_TOPICS]
+            if not conns:
+                return None
+            t0 = reader.start_time * 1e-9
+            for _, t_ns, raw in reader.messages(connections=conns):
+                t = t_ns * 1e-9 - t0
+                inside = (start is None or t >= start) and (end is None or t < end)
+                if inside and raw[:1] != b"\0":   # std_msgs/Bool: one byte, True
+                    ticks.add(int(round(t / GUARD_TICK)))
+    except Exception:  # rosbags cannot read it (a damaged bag): not known
+        return None
+    return len(ticks) * GUARD_TICK
+
+
 def analyze_bag(path: str, scenario: Scenario, topics: Optional[Mapping[str, str]] = None,
                 epsilon: Optional[float] = None, start: Optional[float] = None,
                 end: Optional[float] = None, time_source: str = "header", r: float = 0.18,
@@ -376,4 +408,5 @@ def analyze_bag(path: str, scenario: Scenario, topics: Optional[Mapping[str, str
         broken_intervals=job.broken.finish(), min_obstacle_distance=job.obstacles,
         min_obstacle_clearance=job.clearances,
         plot_drone_xy=traj[:, 0:2], plot_g1_pose=traj[:, 2:5], plot_g2_pose=traj[:, 5:8],
-        plot_jammer_xy=job.jammer_plot.result(), report=report, window=(start, end))
+        plot_jammer_xy=job.jammer_plot.result(), report=report, window=(start, end),
+        guard_active_s=guard_active_time(path, start, end))

@@ -28,6 +28,9 @@ def _analysis_text(r) -> str:
             lines.append("  {} closest to: {}".format(robot, ", ".join(
                 "{} {:.3f} m (clearance {:+.3f} m)".format(k, v, clear[k])
                 for k, v in sorted(dists.items()))))
+    if r.guard_active_s is not None:
+        lines.append("  collision guard changed a command during {:.2f} s".format(
+            r.guard_active_s))
     lines.append("  final errors (m): " + ", ".join("{:+.4f}".format(e) for e in r.final_errors))
     return "\n".join(lines)
 

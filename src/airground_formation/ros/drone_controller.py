@@ -38,7 +38,6 @@ def main() -> None:
 
     gate = params.start_gate(lock, on_state)
     ready = params.readiness_reporter("drone")
-    count = {"ticks": 0}
 
     def tick(_event):
         now = rospy.get_time()
@@ -63,9 +62,7 @@ def main() -> None:
         msg.header.frame_id = "flair"
         msg.roll, msg.pitch = phi, theta
         pub.publish(msg)
-        count["ticks"] += 1
-        if count["ticks"] % 5 == 0:
-            ready(fresh and gate.ready_to_start)
+        ready(fresh and gate.ready_to_start)
 
     params.timer(gains.model.dt, tick)
     rospy.spin()

@@ -50,7 +50,11 @@ def main() -> None:
                      queue_size=1)
     rospy.Subscriber(params.POSE_TOPIC.format(reference), PoseStamped,
                      params.tracker_callback(core.reference, lock), queue_size=1)
+    guard_pub = None
     if settings is not None:   # the guard keeps the other robot's centre at its limit
+        # True at each tick where the guard changed the command (bags: analyze's
+        # guard_active_s)
+        guard_pub = rospy.Publisher("/{}/guard".format(role), Bool, queue_size=10)
         other = "g2" if role == "g1" else "g1"
         rospy.Subscriber(params.POSE_TOPIC.format(other), PoseStamped,
                          params.tracker_callback(core.other, lock), queue_size=10)
@@ -72,7 +76,6 @@ def main() -> None:
 
     gate = params.start_gate(lock)
     ready = params.readiness_reporter(role)
-    count = {"ticks": 0}
 
     def tick(_event):
         now = rospy.get_time()
@@ -89,9 +92,9 @@ def main() -> None:
         msg = Twist()
         msg.linear.x, msg.angular.z = v, w
         pub.publish(msg)
-        count["ticks"] += 1
-        if count["ticks"] % 5 == 0:
-            ready(fresh and gate.ready_to_start)
+        if guard_pub is not None:
+            guard_pub.publish(Bool(data=ok and core.guard_active))
+        ready(fresh and gate.ready_to_start)
 
     params.timer(gains.model.dt, tick)
     rospy.spin()

@@ -156,11 +156,18 @@ def start_gate(lock, on_change=None):
     return gate
 
 
-def readiness_reporter(agent):
-    """publish(ready): the agent's readiness on /formation/ready/<agent> (std_msgs/Bool),
-    which the supervisor counts only while it keeps coming (READY_TIMEOUT)."""
+def readiness_reporter(agent, every=5):
+    """report(ready), to call at every control tick: the agent's readiness on
+    /formation/ready/<agent> (std_msgs/Bool) at every ``every``-th call, which the
+    supervisor counts only while it keeps coming (READY_TIMEOUT)."""
     pub = rospy.Publisher("/formation/ready/" + agent, Bool, queue_size=1)
-    return lambda ready: pub.publish(Bool(data=bool(ready)))
+    calls = [0]
+
+    def report(ready):
+        calls[0] += 1
+        if calls[0] % every == 0:
+            pub.publish(Bool(data=bool(ready)))
+    return report
 
 
 def fleet_stop(who):
