@@ -39,7 +39,7 @@ ALLOWED_EXTERNAL = {
     "study": {"numpy", "scipy", "yaml", "matplotlib", "rosbags", "numba"},
     "station": {"numpy"},
     "stub": {"numpy"},
-    "analysis": {"numpy", "lz4", "yaml"},
+    "analysis": {"numpy", "lz4", "yaml", "rosbags"},
     "ros": None,
     "cli": {"numpy", "yaml"},
 }

@@ -73,7 +73,8 @@ def parse_start_delays(items, base):
 def run(args: argparse.Namespace) -> int:
     from airground_formation.study.reproduction import Progress, plot_run
     from airground_formation.study.scenario import load_scenario
-    from airground_formation.study.simulation import batch_summary, make_setup, simulate
+    from airground_formation.study.results import batch_summary
+    from airground_formation.study.simulation import make_setup, simulate
     check_plot_path(args.plot)
     if args.runs < 1:
         raise AirGroundError("--runs must be at least 1, got {}".format(args.runs))

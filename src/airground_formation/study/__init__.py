@@ -2,6 +2,7 @@
 
 * :mod:`.scenario`      scenario files: starts, formation, obstacles, epsilon
 * :mod:`.simulation`    the closed-loop simulator and Monte Carlo batches (design.md section 3)
+* :mod:`.results`       the figures of a run and of a batch (t-bar, collisions, summary)
 * :mod:`.reproduction`  the study as users run it and the reproduction table
 * :mod:`.safety`        Monte Carlo of the collision guard (docs/safety.md)
 * :mod:`.bags`          ROS 1 bags of simulated runs (rosbags, no ROS needed)

@@ -7,9 +7,9 @@ from typing import Optional
 
 import numpy as np
 
+from airground_formation.study.results import RunResult, batch_summary
 from airground_formation.study.scenario import load_scenario
-from airground_formation.study.simulation import (MODES, RunResult, SimulationSetup, batch_summary,
-                                            make_setup, simulate)
+from airground_formation.study.simulation import MODES, SimulationSetup, make_setup, simulate
 
 #: The paper's t-bar (s) of Section 4; None where the formation was not reached.
 PAPER_T_BAR = {
