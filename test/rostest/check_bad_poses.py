@@ -2,7 +2,7 @@
 """rostest node: the stub sends bad poses (NaN, inf, out of the arena, 2 m jumps) in the
 windows of ~windows. The relay rejects and counts each (/mocap_relay/<body>/status), no
 published pose is non-finite, outside the arena or an implausible jump, the robots whose
-input it is stop during the window, every command stays finite, and the formation is
+input it is stop during the window (the drone hovers: it brakes, then levels), every command stays finite, and the formation is
 reached after the last window."""
 
 import math
@@ -70,6 +70,11 @@ class BadPosesTest(unittest.TestCase):
                                              for _, a, b in cmds), body)
             for body, t0, t1, kind in windows:
                 for robot in USERS[body]:
+                    if robot == "drone":   # a hover: braking, then level
+                        ok, text = log.drone_hovered(t0, t1, t0 + 0.2)
+                        report.append(text)
+                        self.assertTrue(ok, text)
+                        continue
                     # stale 0.1 s after the last good pose, plus 0.1 s to stop and deliver
                     during = log.commands(robot, t0 + 0.2, t1 - 0.05)
                     self.assertTrue(during and all(a == 0.0 and b == 0.0 for _, a, b in during),

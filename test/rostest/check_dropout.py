@@ -8,7 +8,6 @@ the pose is missing; the drone hovers: from then on every attitude it is command
 had (braking) or is level, and it leaves the window no faster than it entered it. The formation is reached after the first window, was held before the
 last, and is held again after it."""
 
-import math
 import sys
 import unittest
 
@@ -16,20 +15,6 @@ import rospy
 import rostest
 
 from faultcheck import FleetLog
-
-G = 9.81
-
-
-def _velocity(poses, t0, t1):
-    """Least-squares velocity of the poses (stamp, x, y) in [t0, t1), or None."""
-    rows = [(s, x, y) for s, x, y in poses if t0 <= s < t1]
-    if len(rows) < 3:
-        return None
-    n = float(len(rows))
-    ts = sum(r[0] for r in rows) / n
-    den = sum((r[0] - ts) ** 2 for r in rows)
-    return tuple(sum((r[0] - ts) * r[i] for r in rows) / den for i in (1, 2))
-
 
 class DropoutTest(unittest.TestCase):
     def test_dropout_stops_and_recovers(self):
@@ -53,7 +38,9 @@ class DropoutTest(unittest.TestCase):
                 stale_at = last + stale_timeout
                 for robot in affected:
                     if robot == "drone":
-                        report.append(self._drone_hovers(log, start, end, stale_at, max_stop))
+                        ok, text = log.drone_hovered(start, end, stale_at + max_stop)
+                        report.append(text)
+                        self.assertTrue(ok, text)
                         continue
                     before = log.commands(robot, start - 1.0, start)
                     self.assertTrue(any(a or b for _, a, b in before),
@@ -79,23 +66,6 @@ class DropoutTest(unittest.TestCase):
         self.assertTrue(before_last and max(before_last) >= hold,
                         "the formation was not held before the last dropout")
         self.assertTrue(ok and again is not None, "formation not held after the last dropout")
-
-    def _drone_hovers(self, log, start, end, stale_at, max_stop):
-        """Braking or level from stale_at + max_stop until the poses return (the
-        acceleration (g roll, -g pitch) in the world frame, model (5), never along the
-        velocity the drone had), and no faster after the window than before it."""
-        before = _velocity(log.poses["drone"], start - 0.3, start)
-        after = _velocity(log.poses["drone"], end + 0.05, end + 0.35)
-        self.assertTrue(before and after, "no drone poses around [{}, {})".format(start, end))
-        during = log.commands("drone", stale_at + max_stop, end - 0.1)
-        self.assertTrue(during, "no drone command during the dropout")
-        along = [G * roll * before[0] - G * pitch * before[1] for _, roll, pitch in during]
-        self.assertTrue(all(a <= 1e-9 for a in along),
-                        "the drone was accelerated along its velocity on a stale pose")
-        v0, v1 = math.hypot(*before), math.hypot(*after)
-        text = "drone braked from {:.3f} to {:.3f} m/s in [{}, {})".format(v0, v1, start, end)
-        self.assertLessEqual(v1, v0 + 0.02, text)
-        return text
 
 
 if __name__ == "__main__":

@@ -20,7 +20,6 @@ Times are the stub's simulated time (/clock); pose stamps are the stub's.
 import math
 import os
 import sys
-import time
 import unittest
 
 import rospy

@@ -12,6 +12,18 @@ from geometry_msgs.msg import PoseStamped, Twist
 from airground_formation.msg import AttitudeCommand, FormationError
 
 BODIES = ("drone", "g1", "g2")
+G = 9.81
+
+
+def velocity_of(poses, t0, t1):
+    """Least-squares velocity of the poses (stamp, x, y) in [t0, t1), or None."""
+    rows = [(s, x, y) for s, x, y in poses if t0 <= s < t1]
+    if len(rows) < 3:
+        return None
+    n = float(len(rows))
+    ts = sum(r[0] for r in rows) / n
+    den = sum((r[0] - ts) ** 2 for r in rows)
+    return tuple(sum((r[0] - ts) * r[i] for r in rows) / den for i in (1, 2))
 
 
 class FleetLog:
@@ -111,6 +123,24 @@ class FleetLog:
                 if d < best[0]:
                     best = (d, s)
         return best
+
+    def drone_hovered(self, start, end, t_from):
+        """(ok, text): while the drone's pose was unusable in [start, end), it hovered:
+        every attitude commanded from ``t_from`` on (AttitudeCommand stamps) accelerates
+        it ((g roll, -g pitch) in the world frame, model (5)) against the velocity it had
+        before ``start`` or not at all (braking, then level), and it leaves the window no
+        faster than it entered it (+0.02 m/s)."""
+        before = velocity_of(self.poses["drone"], start - 0.3, start)
+        after = velocity_of(self.poses["drone"], end + 0.05, end + 0.35)
+        during = self.commands("drone", t_from, end - 0.1)
+        if not (before and after and during):
+            return False, "no drone poses or commands around [{}, {})".format(start, end)
+        along = max(G * roll * before[0] - G * pitch * before[1] for _, roll, pitch in during)
+        v0, v1 = math.hypot(*before), math.hypot(*after)
+        text = "drone braked from {:.3f} to {:.3f} m/s in [{}, {})".format(v0, v1, start, end)
+        if along > 1e-9:
+            return False, text + ", accelerated along its velocity"
+        return v1 <= v0 + 0.02, text
 
     def moved(self, body, t0, t1):
         """Largest distance from its pose at t0 the body reached in [t0, t1)."""
