@@ -2,11 +2,12 @@
 # Both run 'make setup' first (idempotent: apt packages, .venv, catkin build in .ws/).
 SHELL := /bin/bash
 .DEFAULT_GOAL := help
-.PHONY: help setup run test bench reproduce clean
+.PHONY: help setup run test test-fast bench reproduce clean
 
 help:
 	@echo "make run    - set up, then run the main job (see README)"
 	@echo "make test   - set up, then run the whole test suite"
+	@echo "make test-fast - the unit tests alone (no ROS graph), for development"
 	@echo "make setup  - install dependencies and build (idempotent)"
 	@echo "make bench  - run the benchmarks in bench/"
 	@echo "make reproduce - regenerate docs/reproduction.md and docs/figures/"
@@ -20,6 +21,9 @@ run: setup
 
 test: setup
 	@bash scripts/test.sh
+
+test-fast: setup
+	@bash -c 'source scripts/env.sh && python -m pytest -c pytest.ini test/unit'
 
 bench: setup
 	@bash -c 'source scripts/env.sh && for b in bench/bench_*.py; do python "$$b" || exit 1; done'
