@@ -4,7 +4,7 @@
   <arg name="scenario" default="triangle_top" doc="shipped scenario name or scenario file"/>
   <arg name="mode" default="ideal" doc="ideal (APF on) or no_apf (no repulsion)"/>
   <arg name="gains" default="" doc="gains file or config; empty: the scenario's"/>
-  <arg name="rate" default="1.0" doc="real-time factor of the stub (faster than real time above 1)"/>
+  <arg name="rate" default="1.0" doc="real-time factor of the stub (faster than real time above 1; beyond 3 the stub warns: not measured faithful on a 2-core machine)"/>
   <arg name="record" default="false" doc="rosbag record into bag_dir"/>
   <arg name="bag_dir" default="$(find airground_formation)/bags" doc="folder of recorded bags"/>
   <arg name="rviz" default="false" doc="start rviz with config/formation.rviz"/>

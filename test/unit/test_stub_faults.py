@@ -152,3 +152,10 @@ def test_an_unresolvable_mocap_destination_is_retried_not_fatal(monkeypatch):
         server.close()
     assert world.time >= 3.99 and world.mocap.sent > 400
     assert 2 <= len(lookups) <= 3 and set(lookups) == {"station"}
+
+
+def test_a_rate_beyond_the_measured_faithful_one_is_warned_about():
+    from airground_formation.cli.stub import MAX_FAITHFUL_RATE, rate_warning
+    assert rate_warning(MAX_FAITHFUL_RATE) == "" and rate_warning(1.0) == ""
+    text = rate_warning(MAX_FAITHFUL_RATE + 1)
+    assert "--rate 4" in text and "collide" in text

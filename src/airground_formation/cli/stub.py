@@ -2,6 +2,7 @@
 
 import argparse
 import math
+import sys
 
 from airground_formation.errors import AirGroundError
 
@@ -52,6 +53,23 @@ def _stream_windows(flag: str, windows, starts, scenario_name: str):
     return tuple(out)
 
 
+#: The fastest real-time factor at which the live graph was measured faithful to the
+#: offline study on a 2-core machine (docs/reliability.md, "Timing jitter"): at x3, 20 of
+#: 20 skewed launches formed without collision; at x4 and x5 line_segment never settled
+#: in 100 s and at x4 G1 and G2 came within 0.215 m (limit 0.26 m).
+MAX_FAITHFUL_RATE = 3.0
+
+
+def rate_warning(rate: float) -> str:
+    """The warning for a real-time factor beyond MAX_FAITHFUL_RATE ('' within it)."""
+    if rate <= MAX_FAITHFUL_RATE:
+        return ""
+    return ("stub: warning: --rate {:g} is beyond x{:g}, the fastest rate measured faithful "
+            "on a 2-core machine: the ground station may fall behind the simulated clock, "
+            "so poses go stale, the fleet departs from the offline study and robots may "
+            "collide (docs/reliability.md)".format(rate, MAX_FAITHFUL_RATE))
+
+
 def run(args: argparse.Namespace) -> int:
     import logging
 
@@ -70,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
     for flag, value, ok in checks:
         if not (ok and math.isfinite(value)):
             raise AirGroundError("{} out of range: {}".format(flag, value))
+    if rate_warning(args.rate):
+        print(rate_warning(args.rate), file=sys.stderr, flush=True)
     starts = {"drone": scenario.drone_start, "g1": scenario.g1_start, "g2": scenario.g2_start}
     if scenario.jammer_start is not None:
         starts["jammer"] = scenario.jammer_start
