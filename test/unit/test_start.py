@@ -1,5 +1,7 @@
 """The synchronised start and the emergency stop (station/start.py), without ROS."""
 
+import math
+
 import pytest
 
 from airground_formation.core.control import FormationTarget
@@ -120,3 +122,39 @@ def test_teleop_asks_for_the_fleets_emergency_stop():
     joy.fleet_stop = False
     joy.joy([0.0, 1.0], [1, 1])   # held: one request per press
     assert not joy.fleet_stop
+
+
+def test_the_drone_holds_its_start_then_flies_then_hovers_where_the_stop_found_it():
+    """GatedDroneController (the drone node's logic): before the start the law about the
+    start position (no command while there), after it the formation law, after a stop the
+    law about the stop position."""
+    from airground_formation.station.controllers import GatedDroneController
+    from airground_formation.station.tracking import PoseLimits
+    from airground_formation.study.scenario import load_scenario
+    from airground_formation.synthesis.gains import load_controller_gains
+    sc = load_scenario("triangle_top")
+    ctl = GatedDroneController(load_controller_gains(sc.gains_path), sc.target, PoseLimits())
+    gate = StartGate()
+    assert ctl.step(0.0, gate) == (0.0, 0.0, False)          # no pose yet: level
+
+    def feed(t, x, y):
+        ctl.drone.update(t, x, y, 1.0, 0.0, 0.0, 0.0, 1.0)
+    start = (sc.drone_start[0], sc.drone_start[1])
+    for k in range(5):
+        feed(k * 0.02, *start)
+    phi, theta, ok = ctl.step(0.08, gate)
+    assert ok and abs(phi) < 1e-9 and abs(theta) < 1e-9      # at rest where it holds
+    gate.update(RunState.RUNNING, 0.1, 0.1)
+    feed(0.10, *start)
+    phi, theta, ok = ctl.step(0.10, gate)
+    assert ok and math.hypot(phi, theta) > 1e-3              # the formation law moves it
+    assert (phi, theta) == ctl.core.step(0.10)[:2]
+    gate.update(RunState.STOPPED, 0.1, 0.1)
+    ctl.state_changed()
+    stop_at = (start[0] + 0.02, start[1] - 0.01)   # within the pose filter's 3 m/s
+    feed(0.12, *stop_at)
+    feed(0.14, *stop_at)
+    feed(0.16, *stop_at)
+    ctl.step(0.16, gate)
+    assert (ctl.hold.target.drone_x, ctl.hold.target.drone_y) == stop_at
+    assert ctl.active(0.16, gate) is ctl.hold

@@ -11,8 +11,7 @@ from geometry_msgs.msg import PoseStamped
 
 from airground_formation.msg import AttitudeCommand
 from airground_formation.ros import params
-from airground_formation.station.controllers import DroneControllerCore
-from airground_formation.station.start import hold_target
+from airground_formation.station.controllers import GatedDroneController
 
 
 def main() -> None:
@@ -23,40 +22,23 @@ def main() -> None:
         scenario, gains = params.scenario_and_gains()
     except Exception as exc:  # a config error: say it and stop
         params.fatal("drone_controller", exc)
-    limits = params.pose_limits()
-    core = DroneControllerCore(gains, scenario.target, limits)
-    hold = DroneControllerCore(gains, scenario.target, limits)
-    hold.drone = core.drone   # one pose stream, two targets
+    ctl = GatedDroneController(gains, scenario.target, params.pose_limits())
     lock = threading.Lock()
     pub = rospy.Publisher("/drone/cmd_attitude", AttitudeCommand, queue_size=1)
     rospy.Subscriber(params.param("pose_topic", params.POSE_TOPIC.format("drone")), PoseStamped,
-                     params.tracker_callback(core.drone, lock), queue_size=10)
-    held = {"state": None}
-
-    def on_state(gate):
-        held["state"] = None   # a new state: hold where the drone is now (if it must)
-
-    gate = params.start_gate(lock, on_state)
+                     params.tracker_callback(ctl.drone, lock), queue_size=10)
+    gate = params.start_gate(lock, lambda _gate: ctl.state_changed())
     ready = params.readiness_reporter("drone")
 
     def tick(_event):
         now = rospy.get_time()
         with lock:
-            fresh = not core.drone.stale(now)
-            if gate.running(now):
-                phi, theta, ok = core.step(now)
-            else:
-                if held["state"] != gate.state and fresh:
-                    s = core.drone.last
-                    hold.target = hold_target(scenario.target, s.x, s.y)
-                    held["state"] = gate.state
-                phi, theta, ok = hold.step(now) if held["state"] is not None else (0.0, 0.0,
-                                                                                   fresh)
+            fresh = not ctl.drone.stale(now)
+            phi, theta, ok = ctl.step(now, gate)
+            hold = ctl.active(now, gate).hold
         if not ok:
-            active = core if gate.running(now) else hold
             rospy.logwarn_throttle(2.0, "drone_controller: drone pose stale, %s",
-                                   "braking to a stop" if active.hold == "brake"
-                                   else "holding level")
+                                   "braking to a stop" if hold == "brake" else "holding level")
         msg = AttitudeCommand()
         msg.header.stamp = rospy.Time.now()
         msg.header.frame_id = "flair"

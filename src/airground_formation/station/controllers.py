@@ -12,6 +12,7 @@ import numpy as np
 
 from airground_formation.core import control, guard, models
 from airground_formation.core.control import FormationTarget, GroundLimits
+from airground_formation.station.start import hold_target
 from airground_formation.station.tracking import PoseLimits, TrackedBody
 from airground_formation.synthesis.gains import ControllerGains
 
@@ -96,6 +97,49 @@ class DroneControllerCore:
         brake[1:6] = [now, vx, vy, phi, theta]
         self.hold = "brake"
         return phi, theta
+
+
+class GatedDroneController:
+    """The drone controller node's logic around the start and the emergency stop.
+
+    While ``gate`` (a :class:`airground_formation.station.start.StartGate`) lets the drone
+    run, the law of ``core``; otherwise the same law (24) about where the drone was when
+    the supervisor's state last changed (its start position before the start; where the
+    stop found it after a stop), through a second core sharing the pose stream: a hover
+    that brakes. Before any fresh pose, level."""
+
+    def __init__(self, gains: ControllerGains, target: FormationTarget,
+                 limits: PoseLimits) -> None:
+        self.target = target
+        self.core = DroneControllerCore(gains, target, limits)
+        self.hold = DroneControllerCore(gains, target, limits)
+        self.hold.drone = self.core.drone   # one pose stream, two targets
+        self._anchored = None  # the gate state the hold target was set for
+
+    @property
+    def drone(self) -> TrackedBody:
+        return self.core.drone
+
+    def state_changed(self) -> None:
+        """The supervisor's state changed: hold where the drone is now (if it must)."""
+        self._anchored = None
+
+    def step(self, now: float, gate) -> Tuple[float, float, bool]:
+        """(phi, theta, ok) as :meth:`DroneControllerCore.step`, for the gate's state."""
+        if gate.running(now):
+            return self.core.step(now)
+        fresh = not self.drone.stale(now)
+        if self._anchored != gate.state and fresh:
+            last = self.drone.last
+            self.hold.target = hold_target(self.target, last.x, last.y)
+            self._anchored = gate.state
+        if self._anchored is None:
+            return 0.0, 0.0, fresh
+        return self.hold.step(now)
+
+    def active(self, now: float, gate) -> DroneControllerCore:
+        """The core whose command :meth:`step` returns now (for its ``hold`` state)."""
+        return self.core if gate.running(now) else self.hold
 
 
 #: The live loop's clearance (m) added to every limit: beyond the offline study's
