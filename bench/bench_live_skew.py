@@ -31,7 +31,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "src"))
 
 SHAPES = ("triangle_top", "line_segment", "triangle_right")
-MOVED = 0.005        # m
+MOVED = 0.005        # m, a robot held at zero
+DRONE_HOLD = 0.03    # m, the drone held by the law (24) about its start (check_start.py)
 COLLISION = 0.26     # m, 2 d_Safe
 CONTROL_PERIOD = 0.02
 
@@ -77,7 +78,8 @@ def evaluate(start, poses, cmds):
     moved = []
     for body, rows in poses.items():
         before = [(x, y) for s, x, y in rows if start is not None and s < start]
-        if before and any(math.hypot(x - before[0][0], y - before[0][1]) > MOVED
+        limit = DRONE_HOLD if body == "drone" else MOVED
+        if before and any(math.hypot(x - before[0][0], y - before[0][1]) > limit
                           for x, y in before):
             moved.append(body)
     firsts = {r: next((t for t, v, w in rows if v != 0.0 or w != 0.0), None)

@@ -32,17 +32,23 @@ from faultcheck import FleetLog  # noqa: E402
 from airground_formation.msg import FormationState  # noqa: E402
 
 DT = 0.02          # the controllers' period (s)
-MOVED = 0.005      # m: more than the mocap noise (2e-4 m) ever shows
+MOVED = 0.005      # m: more than the mocap noise (2e-4 m) ever shows on a robot held at zero
+#: The drone is not held at zero but by the law (24) about its start, a feedback loop on
+#: noisy poses whose slowest pole is 0.9988 a step: it wanders by millimetres (5.06 mm seen
+#: in 5.8 s). 3 cm is still far below any move towards its goal (metres away).
+DRONE_HOLD = 0.03
 CLOCK_LAG = 0.1    # s of sim time this node's clock may lag the controllers' clock
 
 
 def _moved_before(log, body, t):
-    """True when the body's pose moved by more than MOVED before ``t``."""
+    """True when the body's pose moved by more than MOVED (DRONE_HOLD for the drone)
+    before ``t``."""
+    limit = DRONE_HOLD if body == "drone" else MOVED
     poses = [(s, x, y) for s, x, y in log.poses[body] if s < t]
     if not poses:
         return False
     x0, y0 = poses[0][1], poses[0][2]
-    return any(math.hypot(x - x0, y - y0) > MOVED for _, x, y in poses)
+    return any(math.hypot(x - x0, y - y0) > limit for _, x, y in poses)
 
 
 def _first_nonzero(log, body, after=-math.inf):
