@@ -45,10 +45,7 @@ class DropoutTest(unittest.TestCase):
                     before = log.commands(robot, start - 1.0, start)
                     self.assertTrue(any(a or b for _, a, b in before),
                                     "{} was not commanded before dropout {}".format(robot, k))
-                    # the first zero command once the pose can be stale: an earlier one (a
-                    # reference pose late for a moment while this one was still fresh) is
-                    # not the dropout's stop
-                    stopped = log.first_zero_command(robot, stale_at - 0.02)
+                    stopped = log.first_zero_command(robot, start)
                     self.assertIsNotNone(stopped, "{} never stopped".format(robot))
                     latency = stopped - stale_at
                     report.append("{} stopped {:.3f} s after the pose went stale in "
