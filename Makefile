@@ -25,7 +25,8 @@ test: setup
 	@bash scripts/test.sh
 
 test-fast: setup
-	@bash -c 'source scripts/env.sh && python -m pytest -c pytest.ini test/unit'
+	@# one pytest-xdist worker per CPU: the unit tests share no port, file or global state
+	@bash -c 'source scripts/env.sh && python -m pytest -c pytest.ini -n auto test/unit'
 
 bench: setup
 	@# bench_latency.py last: its JSON line (the loop's latency beside the rospy anchor) ends the output

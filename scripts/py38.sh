@@ -24,8 +24,9 @@ NODE_TESTS="test/unit/test_models.py test/unit/test_control.py test/unit/test_gu
 for extra in test/unit/test_natnet*.py test/unit/test_jetbot*.py test/unit/test_drone_link*.py; do
   [ -e "$extra" ] && NODE_TESTS="$NODE_TESTS $extra"
 done
-# (pytest and PyPI natnet are test tools: natnet decodes the NatNet frames independently)
-NODE_PINS="numpy==1.17.4 PyYAML==5.3.1 pytest==8.3.5 natnet==0.3.0"
+# (pytest, pytest-xdist and PyPI natnet are test tools: natnet decodes the NatNet frames
+# independently)
+NODE_PINS="numpy==1.17.4 PyYAML==5.3.1 pytest==8.3.5 pytest-xdist==3.6.1 natnet==0.3.0"
 # test_guard.py's offline-study cases (Monte Carlo, CLI runs) are not node-side
 NODE_DESELECT="not monte_carlo and not test_cli_ and not crossings and not guard_off_changes_nothing"
 
@@ -92,10 +93,10 @@ fi
 status=0
 if [ "${1:-}" != "--node-only" ]; then
 log "ROS-free unit suite under Python 3.8 with requirements/noetic.txt"
-"$ROOT/.venv38/bin/python" -m pytest -q -p no:cacheprovider -c "$ROOT/pytest.ini" test/unit --durations=8 || status=$?
+"$ROOT/.venv38/bin/python" -m pytest -q -p no:cacheprovider -c "$ROOT/pytest.ini" -n 2 test/unit --durations=8 || status=$?
 fi
 log "node-side tests under Python 3.8 with $NODE_PINS, no numba"
 # shellcheck disable=SC2086
-"$ROOT/.venv38-node/bin/python" -m pytest -q -p no:cacheprovider -c "$ROOT/pytest.ini" --durations=8 -k "$NODE_DESELECT" $NODE_TESTS || {
+"$ROOT/.venv38-node/bin/python" -m pytest -q -p no:cacheprovider -c "$ROOT/pytest.ini" -n 2 --durations=8 -k "$NODE_DESELECT" $NODE_TESTS || {
   s=$?; [ "$status" -ne 0 ] || status=$s; }
 exit "$status"
