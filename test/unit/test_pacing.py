@@ -117,7 +117,10 @@ def served():
 
 
 def test_the_world_waits_for_a_station_that_lags(served):
-    pacer = Pacer(max_lag=DEFAULT_MAX_LAG)
+    # a body is waited for while its stamps advance within the pacer's timeout of wall time;
+    # the default (0.25 s) would let a test thread starved that long between two commands
+    # set the world free: a generous one here (the timeout has a test of its own)
+    pacer = Pacer(max_lag=DEFAULT_MAX_LAG, timeout=60.0)
     s = served(pacer)
     # commands whose stamps advance, but stay near 0: the station's clock lags
     stamp, command = lagging(s)
@@ -138,19 +141,24 @@ def test_the_world_waits_for_a_station_that_lags(served):
 
 
 def test_a_station_that_stops_commanding_is_not_waited_for(served):
-    pacer = Pacer(max_lag=DEFAULT_MAX_LAG, timeout=0.25)
+    """Held while commands come (every 2 ms or later: the timeout, 2 s, is generous for a
+    starved test thread), free again after 2 s of silence, and not before."""
+    timeout = 2.0
+    pacer = Pacer(max_lag=DEFAULT_MAX_LAG, timeout=timeout)
     s = served(pacer)
     stamp, command = lagging(s)
 
     _wait_for(lambda: pacer.holds > 20, 20.0, "the pacing to hold the world", step=command)
     held_at = s.world.time
     for _ in range(20):
+        last_sent = time.monotonic()   # before the stub can have received it
         command()
         threading.Event().wait(0.002)
     assert s.world.time <= held_at + DT + 1e-9
     # silence (a controller killed): after the timeout the world runs free, as without
     # pacing, and the robot's watchdog acts in simulated time
-    _wait_for(lambda: s.world.time > 1.0, 20.0, "the world to run free")
+    _wait_for(lambda: s.world.time > held_at + 0.5, 20.0, "the world to run free")
+    assert time.monotonic() - last_sent >= timeout   # not before the timeout
 
 
 def test_without_a_pacer_the_world_runs_ahead_of_a_lagging_station(served):

@@ -4,6 +4,7 @@ watchdogs and links over real TCP and UDP sockets on 127.0.0.1."""
 import math
 import socket
 import threading
+import time
 
 import pytest
 
@@ -190,50 +191,90 @@ def _serve(world, duration):
     return server, thread
 
 
+def _wait_for(cond, timeout, what, step=None):
+    """Wait for ``cond`` (calling ``step`` meanwhile), at most ``timeout`` s of wall time."""
+    deadline = time.monotonic() + timeout
+    while not cond():
+        if step is not None:
+            step()
+        if time.monotonic() > deadline:
+            raise AssertionError("timed out after {} s waiting for {}".format(timeout, what))
+        threading.Event().wait(0.002)
+
+
+def _record_steps(robot):
+    """(now, v, last_command) after each physics step of ``robot``, recorded by the world's
+    own thread: what happened in simulated time, however the test thread is scheduled."""
+    steps = []
+    step = robot.step
+
+    def recording(dt, now):
+        step(dt, now)
+        steps.append((now, robot.v, robot.last_command))
+    robot.step = recording
+    return steps
+
+
 def test_robot_stops_when_its_commands_stop():
-    """Real TCP: commands move G1; after they stop, the stub's watchdog stops it within
-    its watchdog time (0.25 s of simulated time)."""
-    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0))
-    server, thread = _serve(world, 3.0)
+    """Real TCP: commands (0.4 m/s) move G1; the stub's watchdog stops it once its commands
+    have stopped for its watchdog time (0.25 s of simulated time), and not before. Observed
+    at every physics step, in simulated time: G1 drives at 0.4 m/s while its last command is
+    at most the watchdog time old, and stands still at every step more than a step later;
+    each watchdog stop is one such lapse (one at the end; more only if the test thread,
+    starved, left a gap in its commands)."""
+    cfg = StubConfig(mocap_noise=0.0)
+    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, cfg)
+    g1 = world.unicycles["g1"]
+    steps = _record_steps(g1)
+    server, thread = _serve(world, None)
     link = RobotLink("g1", "127.0.0.1", server.port)
-    xs = []
     try:
-        last_cmd = None
-        while world.time < 1.0:
-            if link.poll() and link.send_twist(world.time, 0.4, 0.0):
-                last_cmd = world.time
-            threading.Event().wait(0.005)
-        stop_sent = last_cmd
-        while world.time < stop_sent + 0.6:
-            xs.append((world.time, world.unicycles["g1"].v, world.unicycles["g1"].x))
-            threading.Event().wait(0.002)
+        def command():
+            if link.poll():
+                link.send_twist(world.time, 0.4, 0.0)
+        _wait_for(lambda: world.time >= 1.0 and g1.last_command > 0.0, 30.0,
+                  "1 s of commands", command)
+        # silence: let the world run on, well past the watchdog after the last command
+        _wait_for(lambda: world.time > g1.last_command + 1.0, 30.0, "1 s of silence")
     finally:
         link.close()
+        server.stop()
         thread.join()
         server.close()
-    moving = [v for t, v, _ in xs if t < stop_sent + 0.2]
-    stopped = [v for t, v, _ in xs if t > stop_sent + 0.25 + 0.01]
-    assert moving and max(moving) == pytest.approx(0.4)
+    dt, watchdog = cfg.physics_dt, cfg.watchdog
+    last = g1.last_command
+    moving = [v for now, v, cmd in steps if now - cmd <= watchdog - 0.5 * dt]
+    stopped = [v for now, v, cmd in steps if now - cmd > watchdog + 1.5 * dt]
+    assert moving and all(v == pytest.approx(0.4) for v in moving)
     assert stopped and all(v == 0.0 for v in stopped)
-    assert world.unicycles["g1"].watchdog_stops == 1
+    kept = [v for now, v, _ in steps if last <= now <= last + watchdog - 0.5 * dt]
+    assert len(kept) >= round(watchdog / dt) - 1 and all(v == pytest.approx(0.4) for v in kept)
+    assert steps[-1][0] > last + watchdog + 1.5 * dt and steps[-1][1] == 0.0
+    lapses = sum(1 for a, b in zip(steps, steps[1:]) if a[1] != 0.0 and b[1] == 0.0)
+    assert g1.watchdog_stops == lapses >= 1
 
 
 def test_stub_survives_bad_links_and_keeps_serving():
+    """A link that sends garbage, a TWIST before HELLO and a HELLO for no body is counted and
+    dropped; G2's link keeps driving G2 (the stub runs until both are seen, not for a fixed
+    time a starved test thread could let pass first)."""
     world = StubWorld({"g1": (0.0, 0.0, 0.0), "g2": (1.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0))
-    server, thread = _serve(world, 2.0)
+    server, thread = _serve(world, None)
     good = RobotLink("g2", "127.0.0.1", server.port)
     bad = socket.create_connection(("127.0.0.1", server.port))
     try:
         bad.sendall(b"garbage" * 100 + p.encode_twist(1, p.Twist(0, 1.0, 0)))  # no HELLO
         bad.sendall(p.encode_hello(2, "nobody"))
         bad.sendall(b"AG" + bytes(20))
-        while world.time < 1.0:
+        def drive():
             good.poll()
             good.send_twist(world.time, 0.3, 0.0)
-            threading.Event().wait(0.005)
+        _wait_for(lambda: world.time >= 1.0 and server.counters.frames_rejected >= 3 and
+                  world.unicycles["g2"].x > 1.0, 30.0, "the bad frames and G2 driving", drive)
     finally:
         bad.close()
         good.close()
+        server.stop()
         thread.join()
         server.close()
     assert server.counters.frames_rejected >= 3
@@ -242,17 +283,24 @@ def test_stub_survives_bad_links_and_keeps_serving():
 
 
 def test_commands_before_hello_or_for_unknown_bodies_are_refused():
+    """(The stub runs until it has read both links, then 0.5 s of simulated time more.)"""
     world = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0))
-    server, thread = _serve(world, 1.0)
+    server, thread = _serve(world, None)
+    a = b = None
     try:
         a = socket.create_connection(("127.0.0.1", server.port))
         a.sendall(p.encode_twist(1, p.Twist(0, 0.5, 0)))          # before HELLO
         b = socket.create_connection(("127.0.0.1", server.port))
         b.sendall(p.encode_hello(1, "g7") + p.encode_twist(2, p.Twist(0, 0.5, 0)))
-        thread.join()
+        _wait_for(lambda: server.counters.frames_rejected >= 3, 30.0, "the frames to be read")
+        t_read = world.time
+        _wait_for(lambda: world.time > t_read + 0.5, 30.0, "0.5 s more")
     finally:
-        a.close()
-        b.close()
+        for sock in (a, b):
+            if sock is not None:
+                sock.close()
+        server.stop()
+        thread.join()
         server.close()
     assert server.counters.frames_rejected == 3  # the two TWISTs and the bad HELLO
     assert world.unicycles["g1"].x == 0.0
@@ -276,20 +324,26 @@ def test_link_backs_off_from_a_peer_that_closes_at_once():
 
     thread = threading.Thread(target=closer)
     thread.start()
-    link = RobotLink("g1", "127.0.0.1", port, min_backoff=0.1, max_backoff=2.0)
+    # the link's own clock, advanced 5 ms per poll (3 s in all), held while a connection
+    # waits for the peer to close it: the attempts' times do not depend on how fast the
+    # test thread or the peer runs
+    now = [0.0]
+    link = RobotLink("g1", "127.0.0.1", port, min_backoff=0.1, max_backoff=2.0,
+                     clock=lambda: now[0])
     try:
-        t_end = threading.Event()
-        for _ in range(600):  # 3 s at 200 Hz
-            link.poll()
-            t_end.wait(0.005)
+        for _ in range(600):
+            if link.poll():
+                _wait_for(lambda: not link.poll(), 30.0, "the peer to close the link")
+            now[0] += 0.005
     finally:
         stop.set()
         thread.join()
         listener.close()
         link.close()
-    # attempts at about 0, 0.1, 0.3, 0.7, 1.5 s and 3.1 s: the back-off doubles
-    assert 3 <= link.counters.connects <= 6
-    assert link.backoff >= 1.6
+    # attempts at 0, 0.1, 0.3, 0.7 and 1.5 s (the next due at 3.1 s): the back-off doubles,
+    # up to its maximum
+    assert link.counters.connects == 5
+    assert link.backoff == 2.0
 
 
 def test_link_reconnects_after_the_peer_restarts():
@@ -309,14 +363,21 @@ def test_link_reconnects_after_the_peer_restarts():
     assert not link.connected
     world2 = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0))
     server2 = StubServer(world2, command_port=port, mocap_addr=("127.0.0.1", 9), rate=4.0)
-    thread2 = threading.Thread(target=server2.run, kwargs={"duration": 1.0})
+    thread2 = threading.Thread(target=server2.run)
     thread2.start()
-    while thread2.is_alive():
+
+    def drive():
         link.poll()
         link.send_twist(world2.time, 0.1, 0.0)
-        threading.Event().wait(0.005)
-    server2.close()
-    link.close()
+    try:
+        # until the new stub has seen the link drive G1 (not for a fixed time: a starved
+        # test thread could reconnect after it)
+        _wait_for(lambda: world2.unicycles["g1"].x > 0.0, 30.0, "G1 to drive again", drive)
+    finally:
+        server2.stop()
+        thread2.join()
+        server2.close()
+        link.close()
     assert link.counters.connects == 2 and world2.unicycles["g1"].x > 0.0
 
 

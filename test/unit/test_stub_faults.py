@@ -4,6 +4,7 @@ windows."""
 
 import math
 import threading
+import time
 
 import pytest
 
@@ -106,27 +107,55 @@ def test_bad_poses_are_sent_in_their_window_only():
 
 def test_link_outage_closes_and_refuses_the_link_then_lets_it_back():
     """Real TCP: G1's link is cut at 0.3 s and refused until 0.8 s; the stub's watchdog
-    stops G1; the link comes back after the outage and G1 drives again."""
-    world = StubWorld({"g1": (0.0, 0.0, 0.0)},
-                      StubConfig(mocap_noise=0.0, link_outages=(("g1", 0.3, 0.8),)))
-    server = StubServer(world, command_port=0, mocap_addr=("127.0.0.1", 9), rate=1.0)
+    stops G1; the link comes back after the outage and G1 drives again.
+
+    The stub and the link share a wall clock that the test advances by 5 ms per poll and
+    the stub then catches up with: simulated time follows the test thread's progress,
+    so a starved test thread cannot let the outage pass without a reconnection attempt in
+    it. G1's speed is recorded at every physics step by the world's own thread."""
+    cfg = StubConfig(mocap_noise=0.0, link_outages=(("g1", 0.3, 0.8),))
+    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, cfg)
+    g1 = world.unicycles["g1"]
+    speeds = []
+    step = g1.step
+
+    def recording(dt, now):
+        step(dt, now)
+        speeds.append((now, g1.v))
+    g1.step = recording
+    wall, stub_reads = [0.0], []
+
+    def stub_clock():
+        if not stub_reads:
+            stub_reads.append(wall[0])
+        return wall[0]
+    server = StubServer(world, command_port=0, mocap_addr=("127.0.0.1", 9), rate=1.0,
+                        wall_clock=stub_clock)
     thread = threading.Thread(target=server.run, kwargs={"duration": 1.6})
     thread.start()
-    link = RobotLink("g1", "127.0.0.1", server.port, min_backoff=0.05, max_backoff=0.1)
-    speeds = []
+    link = RobotLink("g1", "127.0.0.1", server.port, min_backoff=0.05, max_backoff=0.1,
+                     clock=lambda: wall[0])
+    deadline = time.monotonic() + 60.0
     try:
+        while not stub_reads:   # the stub's start read the clock: at 0
+            assert time.monotonic() < deadline, "the stub did not start"
+            threading.Event().wait(0.001)
         while thread.is_alive():
+            assert time.monotonic() < deadline, "the stub did not reach 1.6 s"
             if link.poll():
                 link.send_twist(world.time, 0.2, 0.0)
-            speeds.append((world.time, world.unicycles["g1"].v))
-            threading.Event().wait(0.005)
+            wall[0] += 0.005
+            target = min(wall[0], 1.6) - cfg.physics_dt   # as far as the stub steps
+            while world.time < target - 1e-9 and thread.is_alive():
+                assert time.monotonic() < deadline, "the stub did not step"
+                threading.Event().wait(0.001)
     finally:
         link.close()
         thread.join()
         server.close()
     assert server.counters.outage_closes >= 2          # the cut, then refusals
-    assert world.unicycles["g1"].watchdog_stops >= 1
-    assert any(v == 0.0 for t, v in speeds if 0.6 <= t < 0.8)   # stopped in the outage
+    assert g1.watchdog_stops >= 1
+    assert all(v == 0.0 for t, v in speeds if 0.6 <= t < 0.8)   # stopped in the outage
     assert any(v == 0.2 for t, v in speeds if t >= 1.0)         # and driving again after
     assert link.counters.connects >= 3
 
