@@ -12,7 +12,7 @@ import pytest
 
 from airground_formation.station.links import RobotLink
 from airground_formation.stub.pacing import DEFAULT_MAX_LAG, Pacer
-from airground_formation.stub.server import StubServer
+from airground_formation.stub.server import IDLE_TIMEOUT, StubServer
 from airground_formation.stub.world import StubConfig, StubWorld
 
 DT = StubConfig().physics_dt
@@ -74,11 +74,11 @@ def _wait_for(cond, timeout, what, step=None):
 
 
 class Served:
-    def __init__(self, pacer, rate=4.0):
+    def __init__(self, pacer, rate=4.0, idle_timeout=IDLE_TIMEOUT):
         starts = {"g1": (0.0, 0.0, 0.0), "g2": (1.0, 0.0, 0.0)}
         self.world = StubWorld(starts, StubConfig(mocap_noise=0.0, watchdog=10.0))
         self.server = StubServer(self.world, command_port=0, mocap_addr=("127.0.0.1", 9),
-                                 rate=rate, pacer=pacer)
+                                 rate=rate, pacer=pacer, idle_timeout=idle_timeout)
         self.thread = threading.Thread(target=self.server.run, daemon=True)
         self.thread.start()
         self.link = RobotLink("g1", "127.0.0.1", self.server.port, min_backoff=0.05,
@@ -108,8 +108,8 @@ def lagging(s):
 def served():
     made = []
 
-    def make(pacer, rate=4.0):
-        made.append(Served(pacer, rate))
+    def make(pacer, rate=4.0, **kwargs):
+        made.append(Served(pacer, rate, **kwargs))
         return made[-1]
     yield make
     for s in made:
@@ -145,7 +145,7 @@ def test_a_station_that_stops_commanding_is_not_waited_for(served):
     starved test thread), free again after 2 s of silence, and not before."""
     timeout = 2.0
     pacer = Pacer(max_lag=DEFAULT_MAX_LAG, timeout=timeout)
-    s = served(pacer)
+    s = served(pacer, idle_timeout=60.0)   # the silent link is not closed meanwhile
     stamp, command = lagging(s)
 
     _wait_for(lambda: pacer.holds > 20, 20.0, "the pacing to hold the world", step=command)
