@@ -72,11 +72,27 @@ class Rig:
         self.client = NatNetClient("127.0.0.1", self.natnet.port, data_port, multicast,
                                    up_axis=up_axis, bodies_map=bodies_map,
                                    request_period=0.1, **client_kw)
+        # room for the whole run's frames, should this thread read none of them until the
+        # end (the system caps it at net.core.rmem_max)
+        self.client.data.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
         self.thread = threading.Thread(target=self.server.run, kwargs={"duration": duration})
 
+    def handshake(self, wall_limit=30.0):
+        """Connect the client and get the model def before the world runs: the test thread
+        serves the stub's command port itself, so the stream reaches the client from the
+        world's first sample on, however late this thread is scheduled."""
+        deadline = time.monotonic() + wall_limit
+        while self.client.server_info is None or self.client.names is None:
+            assert time.monotonic() < deadline, "the client did not connect"
+            self.natnet.poll()
+            assert self.client.receive(0.01) == []   # nothing streams yet
+        assert self.world.time == 0.0 and self.natnet.counters.frames_sent == 0
+
     def run(self, on_items=None, wall_limit=30.0):
-        """Run the stub to its end; the client's poses as (world time at receipt, pose)."""
+        """Connect, then run the stub to its end; the client's poses as (world time at
+        receipt, pose)."""
         got = []
+        self.handshake(wall_limit)
         self.thread.start()
         t0 = time.monotonic()
         try:
@@ -107,8 +123,8 @@ def test_the_stub_streams_and_the_client_reads_each_version(version, mode):
     assert c.names == {RIGID_BODY_IDS[b]: b for b in STARTS}
     assert c.counters.rejected == 0 and c.counters.unmapped == 0
     frames = rig.natnet.counters.frames_sent
-    # at 120 Hz for 1.5 s of sim time, less what was sent before the client connected
-    assert frames > 100 and c.counters.frames >= 0.9 * frames
+    # at 120 Hz for 1.5 s of sim time, to a client connected before the world started
+    assert frames >= 1.5 * 120 - 1 and c.counters.frames >= 0.9 * frames
     for name, (x, y, yaw) in STARTS.items():
         poses = [p for _, p in got if p.name == name]
         assert len(poses) >= 0.9 * frames, name
