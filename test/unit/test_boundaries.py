@@ -58,6 +58,32 @@ def _serve(world, rate=1.0):
     return server, thread
 
 
+class _SteppedClock:
+    """The stub's wall clock, advanced by the test only (see _Driver.step): simulated time
+    follows the test's progress, so a starved test thread leaves no gap in its robot's
+    commands, whatever the scheduler does."""
+
+    def __init__(self):
+        self.now = 0.0
+        self.read = threading.Event()
+
+    def __call__(self):
+        self.read.set()
+        return self.now
+
+
+def _serve_stepped(world):
+    """The stub in a thread on a _SteppedClock, rate 1, until _shutdown. These tests are not
+    about idle links: the idle timeout is an hour of that clock."""
+    clock = _SteppedClock()
+    server = StubServer(world, command_port=0, mocap_addr=("127.0.0.1", 9), rate=1.0,
+                        wall_clock=clock, idle_timeout=3600.0)
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    assert clock.read.wait(30.0), "the stub did not start"   # its start: at 0
+    return server, thread, clock
+
+
 def _shutdown(server, thread):
     server.stop()
     thread.join(10.0)
@@ -162,19 +188,38 @@ class _RecordingBuffer(bytearray):
 
 
 class _Driver:
-    """A valid bridge link commanding a unicycle from the test thread."""
+    """A valid bridge link commanding a unicycle from the test thread. With a
+    _SteppedClock, each step sends a command, advances the stub's clock by STEP and waits
+    until the stub has stepped there: no more than STEP and a physics step of simulated
+    time pass between two commands (the stub reads a command before it steps past it)."""
 
-    def __init__(self, world, body, port, v=0.3):
-        self.world, self.body, self.v = world, body, v
+    STEP = 0.005
+
+    def __init__(self, world, body, port, v=0.3, clock=None):
+        self.world, self.body, self.v, self.clock = world, body, v, clock
         self.link = RobotLink(body, "127.0.0.1", port, min_backoff=0.05, max_backoff=0.2)
 
     def step(self):
         if self.link.poll():
             self.link.send_twist(self.world.time, self.v, 0.0)
+        if self.clock is not None:
+            self.clock.now += self.STEP
+            target = self.clock.now - self.world.config.physics_dt - 1e-9
+            deadline = time.monotonic() + 30.0
+            while self.world.time < target:
+                assert time.monotonic() < deadline, "the stub did not step"
+                _pause(0.0005)
 
     @property
     def robot(self):
         return self.world.unicycles[self.body]
+
+
+def _run_on(driver, seconds):
+    """Step a _Driver on a _SteppedClock until ``seconds`` more of simulated time passed."""
+    until = driver.world.time + seconds
+    _wait_for(lambda: driver.world.time >= until, 60.0,
+              "{} s more of simulated time".format(seconds), driver.step)
 
 
 def _run_in_thread(target):
@@ -198,8 +243,8 @@ def test_stub_counts_hostile_frames_and_keeps_serving_a_valid_peer():
     its way back), then a slow valid TWIST; G2's link keeps commanding G2 meanwhile."""
     rng = random.Random(3)
     world = _world()
-    server, thread = _serve(world)
-    driver = _Driver(world, "g2", server.port)
+    server, thread, clock = _serve_stepped(world)
+    driver = _Driver(world, "g2", server.port, clock=clock)
     hostile = _client(server.port)
     seqs = iter(range(1, 1000))
     twist = p.encode_twist(1000, p.Twist(0.0, 0.5, 0.0))
@@ -218,7 +263,7 @@ def test_stub_counts_hostile_frames_and_keeps_serving_a_valid_peer():
         (b"AGAGA" * 40, False),
         (_random_bytes(rng, 65536), False),
     ]
-    plan = [(hello, True)]
+    plan = []
     for item in bad_items:
         plan += [item, (p.encode_clock(next(seqs), 1.0), False)]
     # a valid CRC, but NaN in the payload: decoded, and refused by the stub
@@ -235,13 +280,21 @@ def test_stub_counts_hostile_frames_and_keeps_serving_a_valid_peer():
                 hostile.sendall(data)
 
     try:
-        _wait_for(lambda: driver.link.connected, 5.0, "G2's link", driver.step)
+        _wait_for(lambda: driver.link.connected, 30.0, "G2's link", driver.step)
+        # the slow HELLO while the stub's clock stands still (it serves its sockets all the
+        # same): HELLO_TIMEOUT cannot run out however slowly this thread sends it
+        _slowly(hostile, hello)
+        _wait_for(lambda: getattr(_server_link(server, hostile), "body", None) == "g1", 30.0,
+                  "the hostile client's HELLO")
         x0 = driver.robot.x
         attacker, errors = _run_in_thread(attack)
-        _wait_for(lambda: not attacker.is_alive(), 30.0, "the hostile client", driver.step)
+        _wait_for(lambda: not attacker.is_alive(), 60.0, "the hostile client", driver.step)
         assert not errors, errors
-        _wait_for(lambda: server.counters.unexpected == separators, 5.0,
+        _wait_for(lambda: server.counters.unexpected == separators, 30.0,
                   "every separator frame after the bad ones", driver.step)
+        # a watchdog period and more after the last bad frame: a stall of G2's link in the
+        # attack would stop G2 by now
+        _run_on(driver, WATCHDOG + 0.1)
         x1 = driver.robot.x
         link = _server_link(server, hostile)
         assert link is not None and link.body == "g1"
@@ -249,7 +302,7 @@ def test_stub_counts_hostile_frames_and_keeps_serving_a_valid_peer():
         g2_stops_under_attack = driver.robot.watchdog_stops
         # and a valid command, one byte at a time, still moves G1
         _slowly(hostile, last_twist)
-        _wait_for(lambda: world.unicycles["g1"].x > 0.0, 5.0, "G1 to move", driver.step)
+        _wait_for(lambda: world.unicycles["g1"].x > 0.0, 30.0, "G1 to move", driver.step)
     finally:
         hostile.close()
         driver.link.close()
@@ -303,33 +356,40 @@ def _fill_to_max_clients(server, driver):
         sock = _client(server.port)
         sock.sendall(p.encode_hello(1, FILLERS[k]))
         others.append(sock)
-        _wait_for(lambda: len(server.links) == k + 2, 5.0, "the stub to accept", driver.step)
+        _wait_for(lambda: len(server.links) == k + 2, 30.0, "the stub to accept", driver.step)
     _wait_for(lambda: len(server.links) == MAX_CLIENTS and
-              all(link.body is not None for link in list(server.links.values())), 5.0,
+              all(link.body is not None for link in list(server.links.values())), 30.0,
               "{} links with a HELLO".format(MAX_CLIENTS), driver.step)
     return others
 
 
 def test_clients_beyond_max_clients_are_refused_without_harm():
+    """The stub's clock is stepped by G1's driver (_Driver.step): G1's commands never lapse
+    in simulated time, so a watchdog stop is harm done by the crowd, not the scheduler."""
     world = _world()
-    server, thread = _serve(world)
-    driver = _Driver(world, "g1", server.port)
+    server, thread, clock = _serve_stepped(world)
+    driver = _Driver(world, "g1", server.port, clock=clock)
     others, extra = [], []
     try:
-        _wait_for(lambda: driver.link.connected, 5.0, "G1's link", driver.step)
+        _wait_for(lambda: driver.link.connected, 30.0, "G1's link", driver.step)
         others = _fill_to_max_clients(server, driver)
         x0 = driver.robot.x
         for _ in range(3):
-            t0 = time.monotonic()
+            t0 = clock.now
             sock = _client(server.port)
             extra.append(sock)
             sock.sendall(p.encode_hello(1, "g2"))  # accepted, it would never be closed
-            closed = False
-            while not closed and time.monotonic() - t0 < 1.0:
+            closed, deadline = False, time.monotonic() + 30.0
+            # at once: within 1 s of the stub's clock (a pass or two; each step is one)
+            while not closed and clock.now - t0 < 1.0:
+                assert time.monotonic() < deadline, "the stub did not step"
                 driver.step()
                 closed = _closed_by_peer(sock, 0.01)
             assert closed, "a client beyond MAX_CLIENTS was not refused at once"
-        _wait_for(lambda: driver.robot.x > x0 + 0.05, 5.0, "G1 to keep moving", driver.step)
+        # G1 keeps moving for more than its watchdog period after the refusals: its commands
+        # still arrive (a stall of its link would stop it by then)
+        _run_on(driver, WATCHDOG + 0.1)
+        assert driver.robot.x > x0 + 0.05
         assert len(server.links) == MAX_CLIENTS
         assert all(_still_open(sock) for sock in others)
         assert driver.link.connected and driver.link.counters.connects == 1
@@ -339,12 +399,12 @@ def test_clients_beyond_max_clients_are_refused_without_harm():
         assert server.counters.links_refused == 3
         # a freed slot is available again
         others.pop().close()
-        _wait_for(lambda: len(server.links) == MAX_CLIENTS - 1, 5.0, "the closed link to go",
+        _wait_for(lambda: len(server.links) == MAX_CLIENTS - 1, 30.0, "the closed link to go",
                   driver.step)
         late = _client(server.port)
         extra.append(late)
         late.sendall(p.encode_hello(1, "g2"))
-        _wait_for(lambda: _server_link(server, late) is not None, 5.0, "the late client",
+        _wait_for(lambda: _server_link(server, late) is not None, 30.0, "the late client",
                   driver.step)
     finally:
         for sock in others + extra:
