@@ -19,22 +19,65 @@ def attitude(driver, link, roll, pitch):
     return driver.wait_motor(start)[1]
 
 
+WATCHDOG, LAND_AFTER = 0.25, 1.0
+#: take-offs tried: the next one after the drone landed between two of the test's commands
+ATTEMPTS = 5
+
+
+def next_set_point(driver, link, prev, roll, pitch):
+    """Send a set point after ``prev``, the (index, line) of the last command the driver
+    took; the (index, line) of the line it produces, or None when the drone landed before
+    it arrived (then it is ignored: no line). The lines in between are checked: the test
+    thread may be late with its command, and the driver hovers only after WATCHDOG s
+    without one and lands after LAND_AFTER s of hover, by its own clock."""
+    index, last = prev
+    assert link.send_attitude(time.monotonic(), roll, pitch)
+    hover = None
+    while True:
+        index, line = driver.wait_motor(index + 1)
+        if line["mode"] == "hover" and hover is None:
+            assert (line["roll"], line["pitch"]) == (0.0, 0.0)
+            assert line["t"] - last["t"] >= WATCHDOG - 1e-3
+            hover = line
+        elif line["mode"] == "landing" and hover is not None:
+            assert (line["roll"], line["pitch"]) == (0.0, 0.0)
+            assert line["t"] - hover["t"] >= LAND_AFTER - 1e-3
+            return None
+        else:
+            return index, line
+
+
 def test_set_points_pass_clipped_then_the_watchdog_hovers_and_lands(start_driver):
-    driver = start_driver("--watchdog", "0.25", "--land-after", "1.0", command="drone-link")
+    driver = start_driver("--watchdog", str(WATCHDOG), "--land-after", str(LAND_AFTER),
+                          command="drone-link")
     link = connect(driver, body="drone")
-    start = driver.count()
-    assert link.send_mode(time.monotonic(), proto.DroneMode.TAKE_OFF)
-    assert link.send_attitude(time.monotonic(), 0.1, -0.2)
-    _, got = driver.wait_motor(start, lambda m: m["roll"] != 0.0)
-    assert (got["roll"], got["pitch"], got["mode"]) == (0.1, -0.2, "flying")
-    got = attitude(driver, link, 0.6, -1.0)   # beyond the tilt limit of 0.35 rad
-    assert (got["roll"], got["pitch"], got["mode"]) == (0.35, -0.35, "flying")
-    index = driver.count() - 1
-    _, hover = driver.wait_motor(index + 1)
+    mark = driver.err_count()
+    for _ in range(ATTEMPTS):
+        start = driver.count()
+        assert link.send_mode(time.monotonic(), proto.DroneMode.TAKE_OFF)
+        took_off = driver.wait_motor(start)
+        assert (took_off[1]["roll"], took_off[1]["pitch"], took_off[1]["mode"]) == (
+            0.0, 0.0, "flying")
+        first = next_set_point(driver, link, took_off, 0.1, -0.2)
+        if first is None:
+            continue
+        assert (first[1]["roll"], first[1]["pitch"], first[1]["mode"]) == (0.1, -0.2, "flying")
+        last = next_set_point(driver, link, first, 0.6, -1.0)   # beyond the tilt limit
+        if last is not None:
+            break
+    else:
+        pytest.fail("the drone landed between two commands in each of {} take-offs (the test "
+                    "thread stalled {} s each time)".format(ATTEMPTS, WATCHDOG + LAND_AFTER))
+    index, got = last
+    assert (got["roll"], got["pitch"], got["mode"]) == (0.35, -0.35, "flying")   # 0.35 rad
+    _, hover = driver.wait_motor(index + 1)   # no more commands: the watchdog's turn
     assert (hover["roll"], hover["pitch"], hover["mode"]) == (0.0, 0.0, "hover")
-    assert hover["t"] - got["t"] >= 0.25 - 1e-3
+    assert hover["t"] - got["t"] >= WATCHDOG - 1e-3
     _, land = driver.wait_motor(index + 2)
-    assert land["mode"] == "landing" and land["t"] - hover["t"] >= 1.0 - 1e-3
+    assert land["mode"] == "landing" and land["t"] - hover["t"] >= LAND_AFTER - 1e-3
+    # the hovers were the watchdog's, the link stayed up (a hover when it goes down is not
+    # one); the status line comes once a second
+    driver.wait_err(r"watchdog stops [1-9]\d*, link-loss stops 0,", start=mark)
     assert link.send_attitude(time.monotonic(), 0.1, 0.1)   # landing: ignored, no line
     assert link.send_mode(time.monotonic(), proto.DroneMode.TAKE_OFF)
     _, line = driver.wait_motor(index + 3)   # the next line is the take-off's, level
