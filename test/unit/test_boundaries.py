@@ -22,13 +22,14 @@ import threading
 import time
 import zlib
 
-import pytest
 
 from airground_formation.station import protocol as p
 from airground_formation.station.links import MocapReceiver, RobotLink
 from airground_formation.station.tracking import PoseFilter, PoseLimits
 from airground_formation.stub.server import HELLO_TIMEOUT, MAX_CLIENTS, StubServer
 from airground_formation.stub.world import StubConfig, StubWorld
+
+from waiting import wait_for
 
 
 WATCHDOG = 0.5  # s: a valid peer's robot is stopped when its commands lapse this long
@@ -38,16 +39,6 @@ def _pause(seconds):
     threading.Event().wait(seconds)
 
 
-def _wait_for(cond, timeout, what, step=None):
-    deadline = time.monotonic() + timeout
-    while True:
-        if step is not None:
-            step()
-        if cond():
-            return
-        if time.monotonic() > deadline:
-            raise AssertionError("timed out after {} s waiting for {}".format(timeout, what))
-        _pause(0.002)
 
 
 def _serve(world, rate=1.0):
@@ -218,7 +209,7 @@ class _Driver:
 def _run_on(driver, seconds):
     """Step a _Driver on a _SteppedClock until ``seconds`` more of simulated time passed."""
     until = driver.world.time + seconds
-    _wait_for(lambda: driver.world.time >= until, 60.0,
+    wait_for(lambda: driver.world.time >= until, 60.0,
               "{} s more of simulated time".format(seconds), driver.step)
 
 
@@ -280,17 +271,17 @@ def test_stub_counts_hostile_frames_and_keeps_serving_a_valid_peer():
                 hostile.sendall(data)
 
     try:
-        _wait_for(lambda: driver.link.connected, 30.0, "G2's link", driver.step)
+        wait_for(lambda: driver.link.connected, 30.0, "G2's link", driver.step)
         # the slow HELLO while the stub's clock stands still (it serves its sockets all the
         # same): HELLO_TIMEOUT cannot run out however slowly this thread sends it
         _slowly(hostile, hello)
-        _wait_for(lambda: getattr(_server_link(server, hostile), "body", None) == "g1", 30.0,
+        wait_for(lambda: getattr(_server_link(server, hostile), "body", None) == "g1", 30.0,
                   "the hostile client's HELLO")
         x0 = driver.robot.x
         attacker, errors = _run_in_thread(attack)
-        _wait_for(lambda: not attacker.is_alive(), 60.0, "the hostile client", driver.step)
+        wait_for(lambda: not attacker.is_alive(), 60.0, "the hostile client", driver.step)
         assert not errors, errors
-        _wait_for(lambda: server.counters.unexpected == separators, 30.0,
+        wait_for(lambda: server.counters.unexpected == separators, 30.0,
                   "every separator frame after the bad ones", driver.step)
         # a watchdog period and more after the last bad frame: a stall of G2's link in the
         # attack would stop G2 by now
@@ -302,7 +293,7 @@ def test_stub_counts_hostile_frames_and_keeps_serving_a_valid_peer():
         g2_stops_under_attack = driver.robot.watchdog_stops
         # and a valid command, one byte at a time, still moves G1
         _slowly(hostile, last_twist)
-        _wait_for(lambda: world.unicycles["g1"].x > 0.0, 30.0, "G1 to move", driver.step)
+        wait_for(lambda: world.unicycles["g1"].x > 0.0, 30.0, "G1 to move", driver.step)
     finally:
         hostile.close()
         driver.link.close()
@@ -332,7 +323,7 @@ def test_links_without_a_valid_hello_are_closed_after_the_hello_timeout():
         early = _client(server.port)
         early.sendall(p.encode_twist(1, p.Twist(0.0, 0.5, 0.0)))
         bad = [silent, garbage, unknown, early]
-        _wait_for(lambda: all(_server_link(server, s) is not None for s in bad + [good]), 2.0,
+        wait_for(lambda: all(_server_link(server, s) is not None for s in bad + [good]), 2.0,
                   "the stub to accept five links")
         closed_at = _watch_for_close(bad, t0 + HELLO_TIMEOUT + 3.0)
         link = _server_link(server, good)
@@ -356,8 +347,8 @@ def _fill_to_max_clients(server, driver):
         sock = _client(server.port)
         sock.sendall(p.encode_hello(1, FILLERS[k]))
         others.append(sock)
-        _wait_for(lambda: len(server.links) == k + 2, 30.0, "the stub to accept", driver.step)
-    _wait_for(lambda: len(server.links) == MAX_CLIENTS and
+        wait_for(lambda: len(server.links) == k + 2, 30.0, "the stub to accept", driver.step)
+    wait_for(lambda: len(server.links) == MAX_CLIENTS and
               all(link.body is not None for link in list(server.links.values())), 30.0,
               "{} links with a HELLO".format(MAX_CLIENTS), driver.step)
     return others
@@ -371,7 +362,7 @@ def test_clients_beyond_max_clients_are_refused_without_harm():
     driver = _Driver(world, "g1", server.port, clock=clock)
     others, extra = [], []
     try:
-        _wait_for(lambda: driver.link.connected, 30.0, "G1's link", driver.step)
+        wait_for(lambda: driver.link.connected, 30.0, "G1's link", driver.step)
         others = _fill_to_max_clients(server, driver)
         x0 = driver.robot.x
         for _ in range(3):
@@ -399,12 +390,12 @@ def test_clients_beyond_max_clients_are_refused_without_harm():
         assert server.counters.links_refused == 3
         # a freed slot is available again
         others.pop().close()
-        _wait_for(lambda: len(server.links) == MAX_CLIENTS - 1, 30.0, "the closed link to go",
+        wait_for(lambda: len(server.links) == MAX_CLIENTS - 1, 30.0, "the closed link to go",
                   driver.step)
         late = _client(server.port)
         extra.append(late)
         late.sendall(p.encode_hello(1, "g2"))
-        _wait_for(lambda: _server_link(server, late) is not None, 30.0, "the late client",
+        wait_for(lambda: _server_link(server, late) is not None, 30.0, "the late client",
                   driver.step)
     finally:
         for sock in others + extra:
@@ -425,19 +416,19 @@ def test_ten_megabytes_of_garbage_on_a_link_keep_its_buffer_bounded():
     flood = _client(server.port)
     flood.settimeout(60.0)
     try:
-        _wait_for(lambda: driver.link.connected, 5.0, "G2's link", driver.step)
+        wait_for(lambda: driver.link.connected, 5.0, "G2's link", driver.step)
         flood.sendall(p.encode_hello(1, "g1"))
-        _wait_for(lambda: getattr(_server_link(server, flood), "body", None) == "g1", 5.0,
+        wait_for(lambda: getattr(_server_link(server, flood), "body", None) == "g1", 5.0,
                   "G1's HELLO", driver.step)
         link = _server_link(server, flood)
         link.decoder._buf = _RecordingBuffer(link.decoder._buf)  # the stub waits for data now
         x_before = driver.robot.x
         sender, errors = _run_in_thread(lambda: flood.sendall(garbage))
-        _wait_for(lambda: not sender.is_alive(), 60.0, "10 MB to be sent", driver.step)
+        wait_for(lambda: not sender.is_alive(), 60.0, "10 MB to be sent", driver.step)
         assert not errors, errors
         stops, x_after = driver.robot.watchdog_stops, driver.robot.x
         flood.sendall(bytes(p.MAX_FRAME) + p.encode_twist(2, p.Twist(0.0, 0.2, 0.0)))
-        _wait_for(lambda: world.unicycles["g1"].x > 0.0, 10.0, "G1 to move", driver.step)
+        wait_for(lambda: world.unicycles["g1"].x > 0.0, 10.0, "G1 to move", driver.step)
     finally:
         flood.close()
         driver.link.close()
@@ -476,7 +467,7 @@ def test_mocap_receiver_counts_junk_datagrams_and_delivers_valid_poses():
         for data, _ in sequence:
             tx.sendto(data, ("127.0.0.1", receiver.port))
         items = []
-        _wait_for(lambda: receiver.counters.datagrams == len(sequence), 5.0, "every datagram",
+        wait_for(lambda: receiver.counters.datagrams == len(sequence), 5.0, "every datagram",
                   lambda: items.extend(receiver.receive(0.05)))
     finally:
         tx.close()
@@ -540,7 +531,7 @@ def test_a_datagram_flood_does_not_hold_receive_past_its_timeout():
         pose = p.Pose("g2", 3.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0)
         tx.sendto(p.encode_pose(1, pose), flooded.addr)
         items = []
-        _wait_for(lambda: pose in items, 2.0, "the valid pose",
+        wait_for(lambda: pose in items, 2.0, "the valid pose",
                   lambda: items.extend(receiver.receive(0.05)))
         assert flooded.flooding()
     finally:
@@ -574,7 +565,7 @@ def test_robot_link_discards_what_a_garbage_peer_sends_and_stays_up():
     link = RobotLink("g1", "127.0.0.1", listener.getsockname()[1], min_backoff=0.05)
     conn = None
     try:
-        _wait_for(link.poll, 5.0, "the link to connect")
+        wait_for(link.poll, 5.0, "the link to connect")
         conn, _ = listener.accept()
         conn.settimeout(30.0)
         rng = random.Random(4)
@@ -589,11 +580,11 @@ def test_robot_link_discards_what_a_garbage_peer_sends_and_stays_up():
             link.send_twist(1.0, 0.1, 0.0)
             worst = max(worst, time.monotonic() - t0)
             _read_available(conn, dec, frames)
-        _wait_for(lambda: not sender.is_alive(), 30.0, "the peer's garbage to be drained", step)
+        wait_for(lambda: not sender.is_alive(), 30.0, "the peer's garbage to be drained", step)
         assert not errors, errors
         for _ in range(10):
             step()
-        _wait_for(lambda: len(frames) == 1 + link.counters.frames_sent, 5.0,
+        wait_for(lambda: len(frames) == 1 + link.counters.frames_sent, 5.0,
                   "every frame sent", lambda: _read_available(conn, dec, frames))
         assert link.connected
     finally:
@@ -629,7 +620,7 @@ def test_robot_link_to_a_peer_that_never_reads_fails_fast_and_reconnects():
             result["sent"] += 1
 
     try:
-        _wait_for(link.poll, 5.0, "the link to connect")
+        wait_for(link.poll, 5.0, "the link to connect")
         first, _ = listener.accept()  # never read
         sender, errors = _run_in_thread(flood)
         sender.join(30.0)
@@ -641,14 +632,14 @@ def test_robot_link_to_a_peer_that_never_reads_fails_fast_and_reconnects():
         assert not link.connected
         assert not link.send_twist(0.0, 0.1, 0.0)  # down: dropped, not queued
         assert link.counters.send_failures == 1
-        _wait_for(link.poll, 5.0, "the link to reconnect")
+        wait_for(link.poll, 5.0, "the link to reconnect")
         second, _ = listener.accept()
         assert link.send_twist(99.0, 0.2, 0.0)
         dec, frames = p.StreamDecoder(), []
-        _wait_for(lambda: len(frames) == 2, 5.0, "HELLO and TWIST on the new link",
+        wait_for(lambda: len(frames) == 2, 5.0, "HELLO and TWIST on the new link",
                   lambda: _read_available(second, dec, frames))
         old, old_frames = p.StreamDecoder(), []
-        _wait_for(lambda: not _read_available(first, old, old_frames), 30.0,
+        wait_for(lambda: not _read_available(first, old, old_frames), 30.0,
                   "the old link's end")
     finally:
         for sock in (first, second):
@@ -674,11 +665,11 @@ def test_a_new_link_for_a_body_supersedes_the_old_one():
     new = None
     try:
         old.sendall(p.encode_hello(1, "g1") + p.encode_twist(2, p.Twist(0.0, 0.3, 0.0)))
-        _wait_for(lambda: world.unicycles["g1"].v == 0.3, 5.0, "the old link to drive G1")
+        wait_for(lambda: world.unicycles["g1"].v == 0.3, 5.0, "the old link to drive G1")
         new = _client(server.port)
         new.sendall(p.encode_hello(1, "g1") + p.encode_twist(2, p.Twist(0.0, 0.1, 0.0)))
         assert _closed_by_peer(old, 2.0), "the old link of G1 was not closed"
-        _wait_for(lambda: world.unicycles["g1"].v == 0.1, 5.0, "the new link to drive G1")
+        wait_for(lambda: world.unicycles["g1"].v == 0.1, 5.0, "the new link to drive G1")
         assert _still_open(new)
         assert [link.body for link in list(server.links.values())] == ["g1"]
     finally:
@@ -711,7 +702,7 @@ def test_silent_links_are_closed_but_a_bridge_link_with_nothing_to_say_stays():
     poller = threading.Thread(target=bridge, daemon=True)
     poller.start()
     try:
-        _wait_for(lambda: quiet.connected, 5.0, "the quiet link")
+        wait_for(lambda: quiet.connected, 5.0, "the quiet link")
         for k in range(MAX_CLIENTS - 1):
             sock = _client(server.port)
             sock.sendall(p.encode_hello(1, FILLERS[k]))
@@ -727,7 +718,7 @@ def test_silent_links_are_closed_but_a_bridge_link_with_nothing_to_say_stays():
             sock = _client(server.port)
             sock.sendall(p.encode_hello(1, FILLERS[k]))
             silent.append(sock)
-        _wait_for(lambda: len(server.links) == MAX_CLIENTS, 5.0, "the new peers")
+        wait_for(lambda: len(server.links) == MAX_CLIENTS, 5.0, "the new peers")
         assert server.counters.links_refused == 0
     finally:
         stop.set()

@@ -15,6 +15,8 @@ from airground_formation.stub.pacing import DEFAULT_MAX_LAG, Pacer
 from airground_formation.stub.server import IDLE_TIMEOUT, StubServer
 from airground_formation.stub.world import StubConfig, StubWorld
 
+from waiting import wait_for
+
 DT = StubConfig().physics_dt
 
 
@@ -63,14 +65,6 @@ def test_non_finite_stamps_are_ignored():
     assert pacer.limit(0.0) == math.inf
 
 
-def _wait_for(cond, timeout, what, step=None):
-    deadline = time.monotonic() + timeout
-    while not cond():
-        if step is not None:
-            step()
-        if time.monotonic() > deadline:
-            raise AssertionError("timed out after {} s waiting for {}".format(timeout, what))
-        threading.Event().wait(0.002)
 
 
 class Served:
@@ -83,7 +77,7 @@ class Served:
         self.thread.start()
         self.link = RobotLink("g1", "127.0.0.1", self.server.port, min_backoff=0.05,
                               max_backoff=0.2)
-        _wait_for(self.link.poll, 10.0, "the link")
+        wait_for(self.link.poll, 10.0, "the link")
 
     def close(self):
         self.link.close()
@@ -125,7 +119,7 @@ def test_the_world_waits_for_a_station_that_lags(served):
     # commands whose stamps advance, but stay near 0: the station's clock lags
     stamp, command = lagging(s)
 
-    _wait_for(lambda: pacer.holds > 20, 20.0, "the pacing to hold the world", step=command)
+    wait_for(lambda: pacer.holds > 20, 20.0, "the pacing to hold the world", step=command)
     # (the world ran free until the first command arrived: it is held where it was then)
     held_at = s.world.time
     highest = 0.0
@@ -136,7 +130,7 @@ def test_the_world_waits_for_a_station_that_lags(served):
     assert highest <= max(held_at, stamp[0] + DEFAULT_MAX_LAG) + DT + 1e-9, (highest, held_at)
     # the station catches up: stamps at the world's time let it run on
     t_held = s.world.time
-    _wait_for(lambda: s.world.time > t_held + 0.5, 20.0, "the world to run on",
+    wait_for(lambda: s.world.time > t_held + 0.5, 20.0, "the world to run on",
               step=lambda: s.link.send_twist(s.world.time, 0.1, 0.0))
 
 
@@ -148,7 +142,7 @@ def test_a_station_that_stops_commanding_is_not_waited_for(served):
     s = served(pacer, idle_timeout=60.0)   # the silent link is not closed meanwhile
     stamp, command = lagging(s)
 
-    _wait_for(lambda: pacer.holds > 20, 20.0, "the pacing to hold the world", step=command)
+    wait_for(lambda: pacer.holds > 20, 20.0, "the pacing to hold the world", step=command)
     held_at = s.world.time
     for _ in range(20):
         last_sent = time.monotonic()   # before the stub can have received it
@@ -157,7 +151,7 @@ def test_a_station_that_stops_commanding_is_not_waited_for(served):
     assert s.world.time <= held_at + DT + 1e-9
     # silence (a controller killed): after the timeout the world runs free, as without
     # pacing, and the robot's watchdog acts in simulated time
-    _wait_for(lambda: s.world.time > held_at + 0.5, 20.0, "the world to run free")
+    wait_for(lambda: s.world.time > held_at + 0.5, 20.0, "the world to run free")
     assert time.monotonic() - last_sent >= timeout   # not before the timeout
 
 
@@ -165,7 +159,7 @@ def test_without_a_pacer_the_world_runs_ahead_of_a_lagging_station(served):
     s = served(None)
     stamp, command = lagging(s)
 
-    _wait_for(lambda: s.world.time > 0.5, 20.0, "the world to run", step=command)
+    wait_for(lambda: s.world.time > 0.5, 20.0, "the world to run", step=command)
     assert s.world.time > stamp[0] + DEFAULT_MAX_LAG
 
 
@@ -174,9 +168,9 @@ def test_a_closed_link_is_not_waited_for(served):
     s = served(pacer)
     stamp, command = lagging(s)
 
-    _wait_for(lambda: pacer.holds > 20, 20.0, "the pacing to hold the world", step=command)
+    wait_for(lambda: pacer.holds > 20, 20.0, "the pacing to hold the world", step=command)
     s.link.close()
-    _wait_for(lambda: s.world.time > 1.0, 20.0, "the world to run on after the link closed")
+    wait_for(lambda: s.world.time > 1.0, 20.0, "the world to run on after the link closed")
 
 
 def _truncated_like_genpy(t):
@@ -206,7 +200,7 @@ def test_a_lock_step_station_on_truncated_stamps_never_stalls_the_world():
     thread.start()
     link = RobotLink("g1", "127.0.0.1", server.port, min_backoff=0.05, max_backoff=0.2)
     try:
-        _wait_for(link.poll, 10.0, "the link")
+        wait_for(link.poll, 10.0, "the link")
         link.send_twist(0.0, 0.0, 0.0)
         ticks, short = [], 0
         deadline = time.monotonic() + 120.0

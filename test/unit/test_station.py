@@ -20,6 +20,8 @@ from airground_formation.station.tracking import (PoseFilter, PoseLimits, Veloci
 from airground_formation.stub.server import StubServer
 from airground_formation.stub.world import StubConfig, StubWorld, quaternion
 
+from waiting import wait_for
+
 LIMITS = PoseLimits()
 Q0 = (0.0, 0.0, 0.0, 1.0)
 
@@ -191,15 +193,6 @@ def _serve(world, duration):
     return server, thread
 
 
-def _wait_for(cond, timeout, what, step=None):
-    """Wait for ``cond`` (calling ``step`` meanwhile), at most ``timeout`` s of wall time."""
-    deadline = time.monotonic() + timeout
-    while not cond():
-        if step is not None:
-            step()
-        if time.monotonic() > deadline:
-            raise AssertionError("timed out after {} s waiting for {}".format(timeout, what))
-        threading.Event().wait(0.002)
 
 
 def _record_steps(robot):
@@ -232,10 +225,10 @@ def test_robot_stops_when_its_commands_stop():
         def command():
             if link.poll():
                 link.send_twist(world.time, 0.4, 0.0)
-        _wait_for(lambda: world.time >= 1.0 and g1.last_command > 0.0, 30.0,
+        wait_for(lambda: world.time >= 1.0 and g1.last_command > 0.0, 30.0,
                   "1 s of commands", command)
         # silence: let the world run on, well past the watchdog after the last command
-        _wait_for(lambda: world.time > g1.last_command + 1.0, 30.0, "1 s of silence")
+        wait_for(lambda: world.time > g1.last_command + 1.0, 30.0, "1 s of silence")
     finally:
         link.close()
         server.stop()
@@ -269,7 +262,7 @@ def test_stub_survives_bad_links_and_keeps_serving():
         def drive():
             good.poll()
             good.send_twist(world.time, 0.3, 0.0)
-        _wait_for(lambda: world.time >= 1.0 and server.counters.frames_rejected >= 3 and
+        wait_for(lambda: world.time >= 1.0 and server.counters.frames_rejected >= 3 and
                   world.unicycles["g2"].x > 1.0, 30.0, "the bad frames and G2 driving", drive)
     finally:
         bad.close()
@@ -292,9 +285,9 @@ def test_commands_before_hello_or_for_unknown_bodies_are_refused():
         a.sendall(p.encode_twist(1, p.Twist(0, 0.5, 0)))          # before HELLO
         b = socket.create_connection(("127.0.0.1", server.port))
         b.sendall(p.encode_hello(1, "g7") + p.encode_twist(2, p.Twist(0, 0.5, 0)))
-        _wait_for(lambda: server.counters.frames_rejected >= 3, 30.0, "the frames to be read")
+        wait_for(lambda: server.counters.frames_rejected >= 3, 30.0, "the frames to be read")
         t_read = world.time
-        _wait_for(lambda: world.time > t_read + 0.5, 30.0, "0.5 s more")
+        wait_for(lambda: world.time > t_read + 0.5, 30.0, "0.5 s more")
     finally:
         for sock in (a, b):
             if sock is not None:
@@ -333,7 +326,7 @@ def test_link_backs_off_from_a_peer_that_closes_at_once():
     try:
         for _ in range(600):
             if link.poll():
-                _wait_for(lambda: not link.poll(), 30.0, "the peer to close the link")
+                wait_for(lambda: not link.poll(), 30.0, "the peer to close the link")
             now[0] += 0.005
     finally:
         stop.set()
@@ -372,7 +365,7 @@ def test_link_reconnects_after_the_peer_restarts():
     try:
         # until the new stub has seen the link drive G1 (not for a fixed time: a starved
         # test thread could reconnect after it)
-        _wait_for(lambda: world2.unicycles["g1"].x > 0.0, 30.0, "G1 to drive again", drive)
+        wait_for(lambda: world2.unicycles["g1"].x > 0.0, 30.0, "G1 to drive again", drive)
     finally:
         server2.stop()
         thread2.join()
