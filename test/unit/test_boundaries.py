@@ -22,7 +22,6 @@ import threading
 import time
 import zlib
 
-
 from airground_formation.station import protocol as p
 from airground_formation.station.links import MocapReceiver, RobotLink
 from airground_formation.station.tracking import PoseFilter, PoseLimits
