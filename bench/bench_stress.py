@@ -208,15 +208,19 @@ def plot(rows, offline, path):
         ax.axhspan(ref * (1 - TOLERANCE), ref * (1 + TOLERANCE), color="0.9",
                    label="offline ±5 %")
         ax.axhline(ref, color="0.4", lw=1)
+        rates = sorted({r["rate"] for r in rows})
         for j, kind in enumerate(KINDS):
-            ts = [r["t_bar"] for r in rows if r["shape"] == shape and r["kind"] == kind
-                  and r.get("t_bar") is not None]
-            never = sum(1 for r in rows if r["shape"] == shape and r["kind"] == kind
-                        and "error" not in r and r.get("t_bar") is None)
-            xs = [j + 0.15 * ((i % 5) - 2) / 2 for i in range(len(ts))]
-            ax.plot(xs, ts, "o", ms=4, alpha=0.7)
-            if never:
-                ax.annotate("{} never".format(never), (j, ref * 1.12), ha="center")
+            for m, rate in enumerate(rates):   # one colour per rate, side by side
+                mine = [r for r in rows if r["shape"] == shape and r["kind"] == kind
+                        and r["rate"] == rate]
+                ts = [r["t_bar"] for r in mine if r.get("t_bar") is not None]
+                never = sum(1 for r in mine if "error" not in r and r.get("t_bar") is None)
+                centre = j + 0.25 * (m - (len(rates) - 1) / 2)
+                xs = [centre + 0.05 * ((i % 5) - 2) / 2 for i in range(len(ts))]
+                ax.plot(xs, ts, "o", ms=4, alpha=0.7, color="C{}".format(m),
+                        label="rate {:g}".format(rate) if j == 0 else None)
+                if never:
+                    ax.annotate("{} never".format(never), (centre, ref * 1.12), ha="center")
         ax.set_xticks(range(len(KINDS)))
         ax.set_xticklabels(KINDS)
         ax.set_title(shape)
