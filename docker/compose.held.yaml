@@ -17,4 +17,5 @@ services:
         scenario:=${SCENARIO:-exp_triangle_top}
         drone_peer:=stub:7410 g1_peer:=stub:7410 g2_peer:=stub:7410
         mocap_bind:=0.0.0.0 mocap_port:=7411
+        natnet_server:=stub multicast_group:=unicast
         auto_start:=true hold_time:=${HOLD_TIME:-5}

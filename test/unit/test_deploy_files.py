@@ -363,6 +363,15 @@ def _compose_problems(data, root):
     if str(arg("mocap_port")) != str(stub.mocap_port):
         problems.append("services.station: mocap_port {} is not the stub's --mocap-port {}"
                         .format(arg("mocap_port"), stub.mocap_port))
+    # The relay asks the stub's NatNet server for its models and takes the frames it unicasts
+    # (compose.held.yaml once replaced the station's command without these two, and its
+    # station waited with no pose)
+    if arg("natnet_server") != "stub":
+        problems.append("services.station: natnet_server:={} is not the stub service".format(
+            arg("natnet_server")))
+    if arg("multicast_group") not in ("unicast", "none"):
+        problems.append("services.station: multicast_group:={}: the stub streams NatNet "
+                        "unicast".format(arg("multicast_group")))
     # One scenario for both, written the same way (the same variable), and shipped.
     raw_scenario = raw_stub[raw_stub.index("--scenario") + 1] if "--scenario" in raw_stub else None
     if given.get("scenario", (None,))[0] != raw_scenario:
