@@ -74,15 +74,19 @@ def test_the_nodes_run_under_python38_and_the_fleet_forms(ros_env, venv38, tmp_p
     overlay = tmp_path / "overlay"
     (overlay / "lib" / "airground_formation").mkdir(parents=True)
     (overlay / ".catkin").write_text("")
-    for node in NODES:
+    # every node of the package, so that a node sim.launch starts by default and NODES
+    # lacks is counted below instead of running unseen under the host's Python
+    relays = sorted(n for n in os.listdir(libexec[0])
+                    if os.access(os.path.join(libexec[0], n), os.X_OK))
+    assert set(NODES) <= set(relays), (sorted(NODES), relays)
+    for node in relays:
         relay = os.path.join(libexec[0], node)
-        assert os.access(relay, os.X_OK), relay
         script = overlay / "lib" / "airground_formation" / node
         script.write_text('#!/bin/sh\nexec "{}" "{}" "{}" "$@"\n'.format(venv38, boot, relay))
         script.chmod(0o755)
     env = dict(ros_env, CMAKE_PREFIX_PATH=os.pathsep.join([str(overlay)] + prefixes))
 
-    run = run_live(SCENARIO, 0, 3.0, str(tmp_path / "runs"), env=env, keep=True)   # logs stay in tmp_path
+    run = run_live(SCENARIO, 0, 3.0, str(tmp_path / "runs"), env=env, keep=True)   # logs in tmp_path
 
     started = [json.loads(line) for line in log.read_text().splitlines()] \
         if log.exists() else []
