@@ -1,12 +1,17 @@
 """Section 5 on the live graph (analysis/live_graph.py): one real launch of sim.launch,
-recorded and read back. The read-back t-bar (from the supervisor's start) is the
-formation monitor's own (its last /formation/error in the same bag) within one control
-period, and the offline study's within 10 %."""
+recorded and read back. The formation monitor's t-bar (its last /formation/error in the
+same bag) is `analyze`'s on the same poses (the bag's, up to the newest sample the
+monitor had looked at) to a microsecond, however the machine scheduled the monitor; the
+read-back t-bar (from the supervisor's start) is the offline study's within 10 %."""
 
 import glob
 import os
 
-from airground_formation.analysis.live_graph import monitor_t_bar, read_run, run_live
+import pytest
+
+from airground_formation.analysis.bag_analysis import analyze_bag
+from airground_formation.analysis.live_graph import (monitor_last, read_run, run_live,
+                                                     supervisor_start)
 from airground_formation.study.scenario import load_scenario
 from airground_formation.study.simulation import make_setup, simulate
 
@@ -17,10 +22,19 @@ def test_one_live_run_reads_back_as_the_monitor_saw_it(ros_env, tmp_path):
     assert run.returncode == 0 and run.sim_s is not None and run.paced_wall_s is not None
     bags = glob.glob(os.path.join(str(tmp_path), "exp_triangle_top_seed3", "*.bag"))
     assert len(bags) == 1
-    monitor = monitor_t_bar(bags[0])
-    assert run.t_bar is not None and monitor is not None
-    assert abs(run.t_bar - monitor) <= 0.02 + 1e-9, (run.t_bar, monitor)
-    offline = simulate(make_setup(load_scenario("exp_triangle_top"), "ideal"))[0].t_bar
+    last = monitor_last(bags[0])
+    assert last is not None and last[0] is not None, "the monitor never reported t-bar"
+    t_bar, held_for, newest = last
+    assert held_for >= 2.0    # the launch ended on the formation held (HOLD)
+    scenario = load_scenario("exp_triangle_top")
+    start = supervisor_start(bags[0])
+    origin = analyze_bag(bags[0], scenario).origin
+    seen = analyze_bag(bags[0], scenario, start=start - origin, end=newest - origin + 1e-6)
+    assert seen.t_bar is not None
+    print("monitor t_bar {!r} s, analyze on its samples {!r} s, whole bag {} s".format(
+        t_bar, seen.t_bar - (start - origin), run.t_bar))
+    assert seen.t_bar - (start - origin) == pytest.approx(t_bar, abs=1e-6), (seen.t_bar, t_bar)
+    offline = simulate(make_setup(scenario, "ideal"))[0].t_bar
     assert abs(run.t_bar - offline) <= 0.10 * offline, (run.t_bar, offline)
     assert not run.collided and run.min_d12 > 0.26
     assert read_run(bags[0], "exp_triangle_top")["t_bar"] == run.t_bar

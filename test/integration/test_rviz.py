@@ -2,8 +2,7 @@
 
 * test_replay_monitor_agrees_with_analyze: replay.launch (rviz:=false) plays a bag of an
   offline run (``simulate --bag``); the formation monitor's t-bar on /formation/error
-  agrees with ``analyze --json`` on the same bag within one control period (the bag's dt,
-  0.02 s) plus one pose period (1/120 s): the monitor looks at the poses every dt.
+  is ``analyze``'s on the same poses, to a microsecond, however late the monitor looks.
 * test_rviz_draws_the_fleet: under Xvfb, replay.launch with rviz and config/formation.rviz
   shows the bag once the formation has formed; a screenshot (imagemagick's ``import``)
   has each body's colour where its pose projects, the desired formation's line, and
@@ -183,16 +182,18 @@ def rviz_log_errors(ros_home):
 
 def test_replay_monitor_agrees_with_analyze(ros_env, sim_bag, tmp_path):
     """The monitor's t-bar on the replay (its last value: the stretch that held to the
-    end) against analyze's, within one control period dt of the bag (0.02 s, the spacing
-    of its /formation/error) plus one pose period (1/120 s, the spacing of its poses).
-
-    analyze looks at every pose sample; the monitor, at each tick (every dt), at the
-    latest poses, so the poses it looks at are 2 or 3 samples apart (0.017 or 0.025 s):
-    the settled stretch it finds starts up to that spacing after analyze's (the first tick
-    after it) or before it (an unsettled sample between two ticks, never looked at); seen
-    here: +0.000, +0.000, -0.017 and -0.008 s. The player starts paused and the probe unpauses it
-    once the monitor is connected to the player on the three pose topics, so the monitor
-    sees the bag from its first poses. Rate 1: the monitor ticks at 50 Hz as it does live."""
+    end) is analyze's on the same poses, to a microsecond: the monitor forms a sample at
+    every drone pose, as analyze does, and times t-bar by the poses' stamps, so when its
+    ticks look at them (every dt, however the machine schedules the player and the
+    monitor) does not matter. analyze is run on the bag up to the newest sample the
+    monitor had looked at (t-bar + held_for from the first pose); on the whole bag it
+    gives the same, as the formation holds to the end. The player starts paused and the
+    probe unpauses it once the monitor is connected to the player on the three pose
+    topics, so the monitor sees the bag from its first pose (its t = 0, analyze's too).
+    Before the monitor formed its samples so, it looked at the newest poses at each tick
+    and a loaded machine saw it 0.033 s off analyze."""
+    from airground_formation.analysis.bag_analysis import analyze_bag
+    from airground_formation.study.scenario import load_scenario
     env, port = graph_env(ros_env, tmp_path)
     out = tmp_path / "monitor.json"
     args = ["bag:=" + sim_bag["bag"], "scenario:=" + sim_bag["scenario"], "rviz:=false",
@@ -208,12 +209,13 @@ def test_replay_monitor_agrees_with_analyze(ros_env, sim_bag, tmp_path):
     assert held, "the monitor never reported t-bar on the replay"
     last_stamp, t_bar, held_for = rows[-1]
     assert not math.isnan(t_bar), "the formation was not held at the end of the replay"
-    want, dt, period = sim_bag["analyze"]["t_bar"], sim_bag["dt"], sim_bag["pose_period"]
-    assert dt == pytest.approx(0.02, abs=1e-4) and period == pytest.approx(1 / 120.0, abs=1e-4)
-    print("monitor t_bar {:.4f} s, analyze {:.4f} s, difference {:+.4f} s, dt {:.3f} s, "
-          "pose period {:.4f} s, {} messages".format(t_bar, want, t_bar - want, dt, period,
-                                                     len(rows)))
-    assert abs(t_bar - want) <= dt + period + 1e-6, (t_bar, want, dt, period)
+    seen = analyze_bag(sim_bag["bag"], load_scenario(sim_bag["scenario"]),
+                       end=t_bar + held_for + 1e-6)
+    whole = sim_bag["analyze"]["t_bar"]
+    print("monitor t_bar {!r} s, analyze up to its last sample {!r} s, on the whole bag "
+          "{!r} s, {} messages".format(t_bar, seen.t_bar, whole, len(rows)))
+    assert seen.t_bar == pytest.approx(t_bar, abs=1e-6), (t_bar, seen.t_bar)
+    assert whole == pytest.approx(t_bar, abs=1e-6), (t_bar, whole)
 
 
 # ---------------------------------------------------------------- rviz, looked at

@@ -146,19 +146,25 @@ class FleetLog:
         """(ok, text): while the drone's pose was unusable in [start, end), it hovered:
         every attitude commanded from ``t_from`` on (AttitudeCommand stamps) accelerates
         it ((g roll, -g pitch) in the world frame, model (5)) against the velocity it had
-        before ``start`` or not at all (braking, then level), and it leaves the window no
-        faster than it entered it (+0.02 m/s)."""
+        before ``start`` or not at all (braking, then level), and it crossed the window no
+        faster than it entered it (+0.02 m/s): its mean velocity from its last pose before
+        ``start`` to its first after ``end``. That is the window's alone: a velocity
+        measured after the window (as this was once) also has the controller's answer to
+        the poses that came back, which a loaded machine shifts and which is no hover."""
         before = velocity_of(self.poses["drone"], start - 0.3, start)
-        after = velocity_of(self.poses["drone"], end + 0.05, end + 0.35)
+        p0 = [p for p in self.poses["drone"] if p[0] < start]
+        p1 = [p for p in self.poses["drone"] if p[0] >= end]
         during = self.commands("drone", t_from, end - 0.1)
-        if not (before and after and during):
+        if not (before and p0 and p1 and during):
             return False, "no drone poses or commands around [{}, {})".format(start, end)
+        (s0, x0, y0), (s1, x1, y1) = p0[-1], p1[0]
         along = max(G * roll * before[0] - G * pitch * before[1] for _, roll, pitch in during)
-        v0, v1 = math.hypot(*before), math.hypot(*after)
-        text = "drone braked from {:.3f} to {:.3f} m/s in [{}, {})".format(v0, v1, start, end)
+        v0, across = math.hypot(*before), math.hypot(x1 - x0, y1 - y0) / (s1 - s0)
+        text = "drone entered [{}, {}) at {:.3f} m/s and crossed it at {:.3f} m/s".format(
+            start, end, v0, across)
         if along > 1e-9:
             return False, text + ", accelerated along its velocity"
-        return v1 <= v0 + 0.02, text
+        return across <= v0 + 0.02, text
 
     def moved(self, body, t0, t1):
         """Largest distance from its pose at t0 the body reached in [t0, t1)."""

@@ -303,3 +303,62 @@ def test_guard_active_time_is_the_union_of_both_robots_active_ticks(tmp_path):
     hand_bag(plain, 0.0)
     assert analyze_bag(plain, SC).guard_active_s is None
     assert "guard_active_s" not in analyze_bag(plain, SC).as_dict()
+
+
+def test_a_drone_gap_longer_than_half_a_second_restarts_t_bar(tmp_path):
+    """Drone poses missing for 0.6 s (the ground robots' keep coming): the formation is
+    not known to hold meanwhile, so t-bar restarts at the first drone pose after the gap;
+    a 0.4 s gap leaves it alone. The formation monitor applies the same rule."""
+    store = typestore()
+    times = 100.0 + np.arange(200) / 50.0
+
+    def bag(gap, name):
+        keep = ~((times > 101.0) & (times < 101.0 + gap))
+        msgs = _pose_msgs(store, "/vrpn_client_node/drone/pose", times[keep],
+                          np.full(keep.sum(), GOAL_A[0]), np.full(keep.sum(), GOAL_A[1]))
+        msgs += _pose_msgs(store, "/vrpn_client_node/g1/pose", times, np.full(200, GOAL_R1[0] - R),
+                           np.full(200, GOAL_R1[1]))
+        msgs += _pose_msgs(store, "/vrpn_client_node/g2/pose", times, np.full(200, GOAL_R2[0] - R),
+                           np.full(200, GOAL_R2[1]))
+        msgs.sort(key=lambda m: m[0])
+        path = str(tmp_path / name)
+        write_messages(path, store, msgs)
+        return analyze_bag(path, SC)
+
+    long_gap, short_gap = bag(0.6, "long.bag"), bag(0.4, "short.bag")
+    assert long_gap.t_bar == pytest.approx(1.6, abs=1e-9)   # the first pose after 101.6
+    assert short_gap.t_bar == 0.0
+
+
+def test_the_monitor_fed_a_bags_poses_in_any_order_agrees_with_analyze(sim_bag):
+    """The simulated bag's poses fed to FormationMonitorCore body by body in random-sized
+    batches of up to 1.2 s (as a busy machine delivers them, one topic ahead), with a tick
+    after each batch: its t-bar is analyze's on the bag, to a microsecond."""
+    from airground_formation.analysis.bagfile import PoseStreams
+    from airground_formation.station.monitor import FormationMonitorCore
+    sc = load_scenario("triangle_top")
+    path = sim_bag[0]
+    want = analyze_bag(path, sc)
+    assert want.t_bar is not None
+    rows = {}
+
+    def on_block(topic, block):
+        rows.setdefault(topic.split("/")[2], []).append(block)
+    PoseStreams(path, ["/vrpn_client_node/{}/pose".format(b) for b in ("drone", "g1", "g2")],
+                on_block).read()
+    rows = {b: np.vstack(v) for b, v in rows.items()}
+    core = FormationMonitorCore(sc.target, R, sc.epsilon)
+    rng = np.random.default_rng(7)
+    cursor = {b: 0 for b in rows}
+    newest = -np.inf
+    while any(cursor[b] < len(rows[b]) for b in rows):
+        body = str(rng.choice([b for b in rows if cursor[b] < len(rows[b])]))
+        batch = rows[body][cursor[body]:cursor[body] + int(rng.integers(1, 60))]
+        cursor[body] += len(batch)
+        for r in batch:
+            core.bodies[body].update(r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])
+        newest = max(newest, float(batch[-1, 1]))
+        core.sample(newest)
+    last = core.sample(newest)
+    assert last is not None and last.t_bar is not None
+    assert last.t_bar == pytest.approx(want.t_bar, abs=1e-6), (last.t_bar, want.t_bar)

@@ -108,22 +108,56 @@ def test_the_monitor_counts_t_bar_from_the_start_time():
     assert sample.t_bar == pytest.approx(0.0) and sample.held_for == pytest.approx(0.5)
 
 
-def test_the_replay_monitor_times_t_bar_by_the_poses_stamps():
-    """pose_time (replay.launch): t = 0 is the first complete set of poses and the stretch
-    starts at the stamp of the first settled poses, whenever the tick looks at them, so a
-    late first tick or a late delivery does not shift t-bar (as `analyze` on the bag)."""
-    core = FormationMonitorCore(TARGET, r=0.18, epsilon=0.1, pose_time=True)
-    core_ticks = FormationMonitorCore(TARGET, r=0.18, epsilon=0.1)
+def test_a_start_message_that_comes_late_still_counts_from_the_start_time():
+    """The supervisor's start (1.0) reaches the monitor at 2.0: the samples since 1.0,
+    kept meanwhile, are counted, as `analyze` counts them on the bag."""
+    core = FormationMonitorCore(TARGET, r=0.18, epsilon=0.1, wait_for_start=True)
+    poses = {"drone": (0.0, 0.0), "g1": (0.5 - 0.18, 0.0), "g2": (1.0 - 0.18, 0.0)}
+    for t in (0.0, 0.5, 1.0, 1.5, 2.0, 2.5):
+        for name, (x, y) in poses.items():
+            core.bodies[name].update(t, x, y, 1.0, 0.0, 0.0, 0.0, 1.0)
+        if t == 2.0:
+            core.engage(1.0)
+        sample = core.sample(t)
+        assert (sample.t_bar is None) == (t < 2.0)
+    assert sample.t_bar == pytest.approx(0.0) and sample.held_for == pytest.approx(1.5)
+
+
+def test_the_monitor_times_t_bar_by_the_poses_stamps_whenever_they_arrive():
+    """t = 0 is the earliest pose (replay.launch: no start) and the stretch starts at the
+    stamp of the first settled poses, whenever the tick looks at them: ticks late after
+    the poses, and G2's poses delivered a tick late, give the t-bar of the poses alone
+    (as `analyze` on the bag); a drone sample is joined only once G2 has reached it."""
+    prompt = FormationMonitorCore(TARGET, r=0.18, epsilon=0.1)
+    late = FormationMonitorCore(TARGET, r=0.18, epsilon=0.1)
     held = {"drone": (0.0, 0.0), "g1": (0.5 - 0.18, 0.0), "g2": (1.0 - 0.18, 0.0)}
-    away = dict(held, drone=(0.0, 1.0))
-    for k, stamp in enumerate((10.0, 10.5, 11.0, 11.5, 12.0)):
-        for name, (x, y) in (away if k < 2 else held).items():
-            for c in (core, core_ticks):
-                c.bodies[name].update(stamp, x, y, 1.0, 0.0, 0.0, 0.0, 1.0)
-        late = stamp + 0.005 * (k + 1)   # each tick later after the poses than the last
-        sample, by_ticks = core.sample(late), core_ticks.sample(late)
-    assert sample.t_bar == pytest.approx(1.0) and sample.held_for == pytest.approx(1.0)
-    assert by_ticks.t_bar == pytest.approx(1.01)   # the ticks' times: 11.015 - 10.005
+    away = dict(held, drone=(0.0, 0.3), g2=(1.0 - 0.18, 0.2))   # G2 within its 1 m/s
+    stamps = (10.0, 10.25, 10.5, 10.75, 11.0, 11.25, 11.5)
+    waiting = None
+    for k, stamp in enumerate(stamps):
+        poses = away if k < 2 else held
+        for name, (x, y) in poses.items():
+            prompt.bodies[name].update(stamp, x, y, 1.0, 0.0, 0.0, 0.0, 1.0)
+            if name != "g2":
+                late.bodies[name].update(stamp, x, y, 1.0, 0.0, 0.0, 0.0, 1.0)
+        tick = stamp + 0.005 * (k + 1)     # each tick later after the poses than the last
+        a = prompt.sample(tick)
+        if k == 2:   # in `late` G2 has reached 10.0 only: later drone samples wait
+            assert late.join.reached() == pytest.approx(10.0)
+        late.sample(tick)
+        if waiting is not None:
+            late.bodies["g2"].update(*waiting)
+        x, y = poses["g2"]
+        waiting = (stamp, x, y, 1.0, 0.0, 0.0, 0.0, 1.0)
+    late.bodies["g2"].update(*waiting)
+    b = late.sample(stamps[-1] + 0.04)
+    for s in (a, b):
+        assert s.t_bar == pytest.approx(0.5) and s.held_for == pytest.approx(1.0)
+    # a drone gap longer than max_gap (0.5 s) restarts the stretch at the next pose
+    for name, (x, y) in held.items():
+        prompt.bodies[name].update(12.1, x, y, 1.0, 0.0, 0.0, 0.0, 1.0)
+    s = prompt.sample(12.1)
+    assert s.t_bar == pytest.approx(2.1) and s.held_for == 0.0
 
 
 def test_teleop_asks_for_the_fleets_emergency_stop():

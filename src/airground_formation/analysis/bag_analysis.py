@@ -2,8 +2,10 @@
 
 No ROS needed: :mod:`airground_formation.analysis.bagfile` reads the poses chunk by chunk (and
 recovers what it can from unindexed or truncated bags). The six errors of (33) are
-formed at every drone pose from the newest pose of each ground robot, with the library's
-own error functions, batch by batch as the chunks arrive. Memory is a chunk, the
+formed at every drone pose from the newest pose of each ground robot
+(:mod:`airground_formation.core.formation`, as the formation monitor forms them live),
+batch by batch as the chunks arrive; drone poses more than 0.5 s apart break the settled
+stretch. Memory is a chunk, the
 accumulators and a decimated copy of the trajectories for the figure (at most
 ``MAX_PLOT_POINTS`` samples), whatever the length of the bag. t-bar follows (33): the time
 of the first sample after the last one at which some |error| >= eps.
@@ -19,7 +21,8 @@ import numpy as np
 
 from airground_formation.analysis.bagfile import BagFormatError, PoseStreams, ReadReport
 from airground_formation.analysis.guard_time import GUARD_TOPICS, guard_active_time
-from airground_formation.core import apf, control, models
+from airground_formation.core import apf
+from airground_formation.core.formation import DroneJoin, formation_errors
 from airground_formation.core.settling import SettledStretch, within
 from airground_formation.errors import AirGroundError, ConfigError
 from airground_formation.study.scenario import Scenario
@@ -29,8 +32,6 @@ DEFAULT_TOPICS = {body: "/vrpn_client_node/{}/pose".format(body)
                   for body in ("drone", "g1", "g2", "jammer")}
 REQUIRED_BODIES = ("drone", "g1", "g2")
 ERROR_NAMES = ("e_ax", "e_ay", "e_da1x", "e_da1y", "e_d12x", "e_d12y")
-#: A ground robot's newest pose older than this (s) at a drone sample makes it a gap (NaN).
-MAX_POSE_AGE = 0.5
 
 
 class BagError(AirGroundError):
@@ -88,6 +89,7 @@ class BagAnalysis:
     report: ReadReport = field(default_factory=ReadReport)
     window: Tuple[Optional[float], Optional[float]] = (None, None)
     guard_active_s: Optional[float] = None   # None: the run had no guard topics
+    origin: Optional[float] = None   # the stamp (or record time) of t = 0: the first pose
 
     @property
     def formation_reached(self) -> bool:
@@ -110,7 +112,7 @@ class BagAnalysis:
             "final_errors": [float(e) for e in self.final_errors],
             "epsilon": self.epsilon, "samples": self.samples, "start": self.start,
             **({} if self.guard_active_s is None else {"guard_active_s": self.guard_active_s}),
-            "end": self.end, "window": list(self.window),
+            "end": self.end, "window": list(self.window), "origin": self.origin,
             "recovered": {"messages": rep.messages, "chunks": rep.chunks,
                           "truncated": rep.truncated, "unreadable_chunks": rep.unreadable_chunks,
                           "problems": list(rep.problems)},
@@ -169,37 +171,6 @@ class Decimator:
         return np.vstack(self.parts) if self.parts else np.zeros((0, self.width))
 
 
-class NewestPose:
-    """The newest pose of one body at given (increasing) times, from rows fed in about
-    time order; keeps only the rows a later time may still need."""
-
-    def __init__(self) -> None:
-        self.carry = None  # type: Optional[np.ndarray]
-        self.pending = np.zeros((0, 4))  # time, x, y, yaw
-        self.latest = -math.inf
-
-    def add(self, rows: np.ndarray) -> None:
-        if len(rows):
-            merged = np.vstack([self.pending, rows])
-            self.pending = merged[np.argsort(merged[:, 0], kind="stable")]
-            self.latest = max(self.latest, float(self.pending[-1, 0]))
-
-    def at(self, times: np.ndarray) -> np.ndarray:
-        """[n, 3] (x, y, yaw); NaN where no pose is at most MAX_POSE_AGE old."""
-        rows = self.pending if self.carry is None else np.vstack([self.carry[None, :],
-                                                                  self.pending])
-        out = np.full((len(times), 3), np.nan)
-        if len(rows) and len(times):
-            idx = np.searchsorted(rows[:, 0], times, side="right") - 1
-            picked = rows[np.clip(idx, 0, len(rows) - 1)]
-            ok = (idx >= 0) & ((times - picked[:, 0]) <= MAX_POSE_AGE)
-            out[ok] = picked[ok, 1:4]
-            used = int(np.searchsorted(rows[:, 0], times[-1], side="right"))
-            if used > 0:
-                self.carry, self.pending = rows[used - 1], rows[used:]
-        return out
-
-
 def _yaw(rows: np.ndarray) -> np.ndarray:
     qx, qy, qz, qw = rows[:, 5], rows[:, 6], rows[:, 7], rows[:, 8]
     return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
@@ -221,8 +192,7 @@ class _Analysis:
         self.obstacle_radius = obstacle_radius
         self.jammer_radius = jammer_radius
         self.writer = writer
-        self.joins = {b: NewestPose() for b in ("g1", "g2", "jammer")}
-        self.drone = []  # type: List[np.ndarray]
+        self.join = DroneJoin(bodies=("g1", "g2", "jammer"))
         self.samples = 0
         self.first = self.last = None  # type: Optional[float]
         self.final = ()  # type: Tuple[float, ...]
@@ -237,34 +207,21 @@ class _Analysis:
 
     def process(self, upto: float) -> None:
         """Analyse the drone samples up to ``upto``, once both ground robots are known there."""
-        if not self.drone:
+        batch = self.join.take(upto)
+        t = batch.t
+        if not len(t):
             return
-        rows = np.vstack(self.drone)
-        rows = rows[np.argsort(rows[:, 0], kind="stable")]
-        cut = int(np.searchsorted(rows[:, 0], upto, side="right"))
-        batch = rows[:cut]
-        self.drone = [rows[cut:]]
-        if not len(batch):
-            return
-        t = batch[:, 0]
-        g1, g2, jam = (self.joins[b].at(t) for b in ("g1", "g2", "jammer"))
         keep = (t >= self.lo) & (t <= self.hi)
         if not np.any(keep):
             return
-        t, ax, ay, g1, g2, jam = t[keep], batch[keep, 1], batch[keep, 2], g1[keep], g2[keep], jam[keep]
-        target = self.scenario.target
-        r1x, r1y = models.point_ahead(g1[:, 0], g1[:, 1], g1[:, 2], self.r)
-        r2x, r2y = models.point_ahead(g2[:, 0], g2[:, 1], g2[:, 2], self.r)
-        zero = 0.0 * t
-        e_ax, _, e_ay, _ = control.drone_errors(ax, ay, zero, zero, target)
-        e1 = control.g1_errors(r1x, r1y, ax, ay, target)
-        e2 = control.g2_errors(r2x, r2y, r1x, r1y, target)
-        errors = np.column_stack([e_ax, e_ay, e1[0], e1[1], e2[0], e2[1]])
-        d12 = np.hypot(g2[:, 0] - g1[:, 0], g2[:, 1] - g1[:, 1])
+        t, ax, ay = t[keep], batch.drone[keep, 0], batch.drone[keep, 1]
+        g1, g2, jam = (batch.bodies[b][keep] for b in ("g1", "g2", "jammer"))
+        breaks = batch.breaks[keep]
+        errors, d12 = formation_errors(ax, ay, g1, g2, self.scenario.target, self.r)
         settled = within(errors, self.eps)   # NaN: not settled
-        self.settle["all"].add(t, errors)
-        self.settle["g1"].add(t, errors[:, 2:4])
-        self.settle["g2"].add(t, errors[:, 4:6])
+        self.settle["all"].add(t, errors, breaks)
+        self.settle["g1"].add(t, errors[:, 2:4], breaks)
+        self.settle["g2"].add(t, errors[:, 4:6], breaks)
         self.collisions.add(t, d12 <= self.collision_distance)
         if not self.reached and np.any(settled):
             first = int(np.argmax(settled))
@@ -338,15 +295,15 @@ def analyze_bag(path: str, scenario: Scenario, topics: Optional[Mapping[str, str
             origin.append(float(rows[:, col].min()))
         rel = rows[:, col] - origin[0]
         if body == "drone":
-            job.drone.append(np.column_stack([rel, rows[:, 2], rows[:, 3]]))
+            job.join.add_drone(np.column_stack([rel, rows[:, 2], rows[:, 3]]))
         else:
-            job.joins[body].add(np.column_stack([rel, rows[:, 2], rows[:, 3], _yaw(rows)]))
+            job.join.add(body, np.column_stack([rel, rows[:, 2], rows[:, 3], _yaw(rows)]))
 
     def on_chunk() -> None:
         # Every topic of the chunk has been delivered (the jammer's poses may come after
         # the drone's within a chunk): the drone samples up to both ground robots' newest
         # pose can be analysed now.
-        upto = min(job.joins["g1"].latest, job.joins["g2"].latest)
+        upto = job.join.reached()
         if math.isfinite(upto):
             job.process(upto)
 
@@ -385,4 +342,4 @@ def analyze_bag(path: str, scenario: Scenario, topics: Optional[Mapping[str, str
         min_obstacle_clearance=job.clearances,
         plot_drone_xy=traj[:, 0:2], plot_g1_pose=traj[:, 2:5], plot_g2_pose=traj[:, 5:8],
         plot_jammer_xy=job.jammer_plot.result(), report=report, window=(start, end),
-        guard_active_s=guard_s)
+        guard_active_s=guard_s, origin=origin[0] if origin else None)

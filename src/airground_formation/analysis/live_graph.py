@@ -18,7 +18,7 @@ import socket
 import subprocess
 import time
 from dataclasses import asdict, dataclass
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from airground_formation.analysis.bag_analysis import analyze_bag
 from airground_formation.errors import AirGroundError
@@ -101,19 +101,31 @@ def supervisor_start(path: str) -> Optional[float]:
     return None
 
 
-def monitor_t_bar(path: str) -> Optional[float]:
-    """The formation monitor's t-bar in its last /formation/error of the bag (None: not
-    settled then)."""
+def monitor_last(path: str) -> Optional[Tuple[float, Optional[float], float]]:
+    """The formation monitor's last /formation/error of the bag: (t-bar or None when not
+    settled then, held_for, and the stamp of the newest pose sample it had looked at,
+    start + t-bar + held_for, None when not settled); None: no such message."""
     from rosbags.rosbag1 import Reader
     from airground_formation.study.bags import typestore
     store = typestore()
-    t_bar = None
+    last = None
     with Reader(path) as reader:
         wanted = [c for c in reader.connections if c.topic == "/formation/error"]
         for conn, _, raw in reader.messages(connections=wanted):
-            msg = store.deserialize_ros1(raw, conn.msgtype)
-            t_bar = msg.t_bar if msg.t_bar >= 0.0 else None
-    return t_bar
+            last = store.deserialize_ros1(raw, conn.msgtype)
+    if last is None:
+        return None
+    settled = last.t_bar >= 0.0
+    start = supervisor_start(path)
+    newest = start + last.t_bar + last.held_for if settled and start is not None else None
+    return (last.t_bar if settled else None, last.held_for, newest)
+
+
+def monitor_t_bar(path: str) -> Optional[float]:
+    """The formation monitor's t-bar in its last /formation/error of the bag (None: not
+    settled then)."""
+    last = monitor_last(path)
+    return None if last is None else last[0]
 
 
 def first_pose_stamp(path: str) -> Optional[float]:
@@ -138,9 +150,10 @@ def read_run(path: str, scenario: str) -> Dict[str, Any]:
                                              if start is None else "no pose in the bag"))
     offset = max(0.0, start - origin)  # the analysis counts from the first pose
     res = analyze_bag(path, load_scenario(scenario), start=offset)
+    shift = start - (origin if res.origin is None else res.origin)
 
     def since_start(t):
-        return None if t is None else round(t - offset, 3)
+        return None if t is None else round(t - shift, 3)
     return {"t_bar": since_start(res.t_bar), "t_bar_1": since_start(res.t_bar_1),
             "t_bar_2": since_start(res.t_bar_2), "collided": res.collided,
             "min_d12": round(res.min_center_distance_12, 4)}

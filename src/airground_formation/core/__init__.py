@@ -6,6 +6,7 @@
 * :mod:`.apf`           artificial potential fields (26)-(28)
 * :mod:`.guard`         collision guard on a robot's (v, omega), beyond the paper
 * :mod:`.settling`      the settling time t-bar of (33)
+* :mod:`.formation`     the errors of (33) on stamped poses (bag analysis and monitor)
 * :mod:`.compiled`      numba compilation of the elementwise functions, on demand
 
 Imports rule: NumPy and the standard library only (numba, optionally, and only inside

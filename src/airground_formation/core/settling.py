@@ -76,9 +76,21 @@ class SettledStretch:
             self.interrupt()
         return self.since
 
-    def add(self, times, errors) -> Optional[float]:
-        """A batch ``[N]`` times, ``[N, m]`` errors, through :func:`settling_index`."""
+    def add(self, times, errors, breaks=None) -> Optional[float]:
+        """A batch ``[N]`` times, ``[N, m]`` errors, through :func:`settling_index`;
+        ``breaks`` ``[N]`` bool: the stretch ends before each sample where it is true
+        (no sample for too long before it), and may start again at that sample."""
         if not len(times):
+            return self.since
+        if breaks is not None and np.any(breaks):
+            cuts = np.flatnonzero(np.asarray(breaks, dtype=bool))
+            bounds = [0] + [int(c) for c in cuts] + [len(times)]
+            errors = np.asarray(errors, dtype=float)
+            for a, b in zip(bounds[:-1], bounds[1:]):
+                if a in cuts:
+                    self.interrupt()
+                if b > a:
+                    self.add(times[a:b], errors[a:b])
             return self.since
         k = int(settling_index(errors, self.eps))
         if k < 0:                      # the batch ends unsettled

@@ -52,8 +52,9 @@ def main() -> None:
     """The six errors, distances, collisions and t-bar as it evolves on /formation/error;
     each ground robot's distance to each obstacle of /obstacles on
     /formation/obstacle_distances; rviz markers on /formation/markers. t = 0 of t-bar is the
-    supervisor's start time (/formation/state), or with ~replay true the first complete
-    set of poses, timed by their stamps (a bag played by replay.launch). With ~hold_time > 0 it ends the launch (when the
+    supervisor's start time (/formation/state), or with ~replay true the first pose's
+    stamp (a bag played by replay.launch). The errors are formed at every drone pose and
+    t-bar is timed by the poses' stamps, as `analyze` does on the bag. With ~hold_time > 0 it ends the launch (when the
     launch marks it required) once the formation has held that long, and with ~duration > 0
     after that many seconds."""
     rospy.init_node("formation_monitor")
@@ -63,17 +64,19 @@ def main() -> None:
         params.fatal("formation_monitor", exc)
     epsilon = params.number("epsilon", scenario.epsilon, positive=True)
     d_safe = params.number("d_safe", 0.13, positive=True)
-    # ~replay true (replay.launch): no supervisor, so t = 0 of t-bar is the first complete
-    # set of poses, and t-bar is timed by the poses' stamps, as `analyze` reads the bag.
+    # ~replay true (replay.launch): no supervisor, so t = 0 of t-bar is the first pose's
+    # stamp, as `analyze` counts on the bag. t-bar is always timed by the poses' stamps.
     replay = bool(params.param("replay", False))
     core = FormationMonitorCore(scenario.target, gains.model.r, epsilon, d_safe=d_safe,
                                 pose_limits=params.pose_limits(),
                                 max_gap=params.number("max_gap", 0.5, positive=True),
-                                wait_for_start=not replay, pose_time=replay)
+                                wait_for_start=not replay)
     lock = threading.Lock()
     for body in ("drone", "g1", "g2"):
+        # every pose is a sample of t-bar (as in the bag): a queue for seconds of poses,
+        # so that a busy moment delays the monitor's samples instead of dropping them
         rospy.Subscriber(params.POSE_TOPIC.format(body), PoseStamped,
-                         params.tracker_callback(core.bodies[body], lock), queue_size=1)
+                         params.tracker_callback(core.bodies[body], lock), queue_size=1000)
     pub = rospy.Publisher("/formation/error", FormationError, queue_size=10)
     obstacles = {"msg": None}
     distance_pub = rospy.Publisher("/formation/obstacle_distances", ObstacleDistances,
