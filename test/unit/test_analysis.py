@@ -332,7 +332,7 @@ def test_a_drone_gap_longer_than_half_a_second_restarts_t_bar(tmp_path):
 
 def test_the_monitor_fed_a_bags_poses_in_any_order_agrees_with_analyze(sim_bag):
     """The simulated bag's poses fed to FormationMonitorCore body by body in random-sized
-    batches of up to 1.2 s (as a busy machine delivers them, one topic ahead), with a tick
+    batches of up to 0.8 s (as a busy machine delivers them, one topic ahead), with a tick
     after each batch: its t-bar is analyze's on the bag, to a microsecond."""
     from airground_formation.analysis.bagfile import PoseStreams
     from airground_formation.station.monitor import FormationMonitorCore
@@ -352,8 +352,12 @@ def test_the_monitor_fed_a_bags_poses_in_any_order_agrees_with_analyze(sim_bag):
     cursor = {b: 0 for b in rows}
     newest = -np.inf
     while any(cursor[b] < len(rows[b]) for b in rows):
-        body = str(rng.choice([b for b in rows if cursor[b] < len(rows[b])]))
-        batch = rows[body][cursor[body]:cursor[body] + int(rng.integers(1, 60))]
+        left = [b for b in rows if cursor[b] < len(rows[b])]
+        body = str(rng.choice(left))
+        behind = min(left, key=lambda b: rows[b][cursor[b], 1])
+        if rows[body][cursor[body], 1] > rows[behind][cursor[behind], 1] + 1.0:
+            body = behind      # at most 1.8 s ahead: within the monitor's HORIZON
+        batch = rows[body][cursor[body]:cursor[body] + int(rng.integers(1, 40))]
         cursor[body] += len(batch)
         for r in batch:
             core.bodies[body].update(r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8])

@@ -210,3 +210,18 @@ def test_the_drone_holds_its_start_then_flies_then_hovers_where_the_stop_found_i
     ctl.step(0.16, gate)
     assert (ctl.hold.target.drone_x, ctl.hold.target.drone_y) == stop_at
     assert ctl.active(0.16, gate) is ctl.hold
+
+
+def test_the_monitor_stays_bounded_when_a_body_is_never_tracked():
+    """G2 never seen: the drone's samples are let go HORIZON s after they came (no
+    sample: G2 is no pose), and with no drone pose G1's rows are let go likewise."""
+    from airground_formation.station.monitor import HORIZON
+    core = FormationMonitorCore(TARGET, r=0.18, epsilon=0.1)
+    for k in range(120 * 30):
+        t = k / 120.0
+        core.bodies["drone"].update(t, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        core.bodies["g1"].update(t, 0.32, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+        assert core.sample(t) is None
+    pending = sum(len(r) for r in core.join._drone)
+    assert pending <= 120 * HORIZON + 2
+    assert len(core.join.joins["g1"].pending) <= 120 * (HORIZON + core.max_gap) + 2

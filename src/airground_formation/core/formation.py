@@ -27,17 +27,26 @@ class NewestPose:
     """The newest pose of one body at given (increasing) times, from rows fed in about
     time order; keeps only the rows a later time may still need."""
 
-    def __init__(self, max_age: float = MAX_POSE_AGE) -> None:
+    def __init__(self, max_age: float = MAX_POSE_AGE, horizon: float = math.inf) -> None:
         self.max_age = max_age
+        self.horizon = horizon
         self.carry = None  # type: Optional[np.ndarray]
         self.pending = np.zeros((0, 4))  # time, x, y, yaw
         self.latest = -math.inf
 
     def add(self, rows: np.ndarray) -> None:
+        """Rows (t, x, y, yaw). With a finite ``horizon``, rows older than ``latest -
+        horizon - max_age`` are let go (the newest of them kept as the carry): a body
+        whose poses come while nobody asks for them (no drone pose) stays bounded."""
         if len(rows):
             merged = np.vstack([self.pending, rows])
             self.pending = merged[np.argsort(merged[:, 0], kind="stable")]
             self.latest = max(self.latest, float(self.pending[-1, 0]))
+            if math.isfinite(self.horizon):
+                cut = int(np.searchsorted(self.pending[:, 0],
+                                          self.latest - self.horizon - self.max_age))
+                if cut > 0:
+                    self.carry, self.pending = self.pending[cut - 1], self.pending[cut:]
 
     def at(self, times: np.ndarray) -> np.ndarray:
         """[n, 3] (x, y, yaw); NaN where no pose is at most ``max_age`` old."""
@@ -68,20 +77,27 @@ class DroneJoin:
     """Drone samples joined, in stamp order, with the newest poses of ``bodies``.
 
     :meth:`take` returns the drone samples up to a time; :meth:`ready` the ones every
-    body in ``required`` has reached (no pose still to come can change them)."""
+    body in ``required`` has reached (no pose still to come can change them). ``horizon``
+    bounds what is kept when a body's poses stop (the live monitor's case); the bag
+    analysis keeps everything (inf)."""
 
     def __init__(self, bodies: Sequence[str] = ("g1", "g2"),
-                 required: Sequence[str] = ("g1", "g2"), max_age: float = MAX_POSE_AGE) -> None:
+                 required: Sequence[str] = ("g1", "g2"), max_age: float = MAX_POSE_AGE,
+                 horizon: float = math.inf) -> None:
         self.max_age = max_age
+        self.horizon = horizon
         self.required = tuple(required)
-        self.joins = {b: NewestPose(max_age) for b in bodies}
+        self.joins = {b: NewestPose(max_age, horizon) for b in bodies}
         self._drone = []  # type: list
+        self._newest_drone = -math.inf
         self._previous = None  # type: Optional[float]  # the last drone sample taken
 
     def add_drone(self, rows: np.ndarray) -> None:
         """[n, 3] rows (t, x, y) of drone poses."""
         if len(rows):
-            self._drone.append(np.asarray(rows, dtype=float))
+            rows = np.asarray(rows, dtype=float)
+            self._drone.append(rows)
+            self._newest_drone = max(self._newest_drone, float(rows[:, 0].max()))
 
     def add(self, body: str, rows: np.ndarray) -> None:
         """[n, 4] rows (t, x, y, yaw) of a ground body's poses."""
@@ -92,7 +108,10 @@ class DroneJoin:
         return min(self.joins[b].latest for b in self.required)
 
     def ready(self) -> JoinedSamples:
-        return self.take(self.reached())
+        """The samples every required body has reached, and with a finite ``horizon``
+        those more than ``horizon`` older than the newest drone pose, whatever has come
+        (a body that is not tracked, or late by more than that, is missing: NaN)."""
+        return self.take(max(self.reached(), self._newest_drone - self.horizon))
 
     def take(self, upto: float) -> JoinedSamples:
         """The drone samples stamped at or before ``upto``, joined; they are consumed."""

@@ -26,6 +26,8 @@ class FormationSample:
 
 #: s of samples the monitor keeps before the start, for a start message that comes late.
 BACKLOG = 5.0
+#: s a drone sample waits for G1's and G2's poses to reach it (then a missing one is NaN).
+HORIZON = 2.0
 
 
 class _JoinedBody(TrackedBody):
@@ -63,7 +65,7 @@ class FormationMonitorCore:
         self.collision_distance = 2.0 * d_safe
         self.bodies = {name: _JoinedBody(name, pose_limits.for_body(name), self._on_pose)
                        for name in ("drone", "g1", "g2")}
-        self.join = DroneJoin(("g1", "g2"), ("g1", "g2"), max_age=max_gap)
+        self.join = DroneJoin(("g1", "g2"), ("g1", "g2"), max_age=max_gap, horizon=HORIZON)
         self.start = None  # type: Optional[float]
         self._first_stamp = math.inf   # the earliest pose seen: t = 0 without a start
         self._engaged = False
