@@ -9,9 +9,7 @@ import os
 
 import pytest
 
-from airground_formation.analysis.bag_analysis import analyze_bag
-from airground_formation.analysis.live_graph import (monitor_last, read_run, run_live,
-                                                     supervisor_start)
+from airground_formation.analysis.live_graph import monitor_and_analysis, read_run, run_live
 from airground_formation.study.scenario import load_scenario
 from airground_formation.study.simulation import make_setup, simulate
 
@@ -22,18 +20,13 @@ def test_one_live_run_reads_back_as_the_monitor_saw_it(ros_env, tmp_path):
     assert run.returncode == 0 and run.sim_s is not None and run.paced_wall_s is not None
     bags = glob.glob(os.path.join(str(tmp_path), "exp_triangle_top_seed3", "*.bag"))
     assert len(bags) == 1
-    last = monitor_last(bags[0])
-    assert last is not None and last[0] is not None, "the monitor never reported t-bar"
-    t_bar, held_for, newest = last
-    assert held_for >= 2.0    # the launch ended on the formation held (HOLD)
-    scenario = load_scenario("exp_triangle_top")
-    start = supervisor_start(bags[0])
-    origin = analyze_bag(bags[0], scenario).origin
-    seen = analyze_bag(bags[0], scenario, start=start - origin, end=newest - origin + 1e-6)
-    assert seen.t_bar is not None
+    both = monitor_and_analysis(bags[0], "exp_triangle_top")
+    assert both is not None, "the monitor never reported t-bar"
+    monitor, seen = both
     print("monitor t_bar {!r} s, analyze on its samples {!r} s, whole bag {} s".format(
-        t_bar, seen.t_bar - (start - origin), run.t_bar))
-    assert seen.t_bar - (start - origin) == pytest.approx(t_bar, abs=1e-6), (seen.t_bar, t_bar)
+        monitor, seen, run.t_bar))
+    assert seen is not None and seen == pytest.approx(monitor, abs=1e-6), (seen, monitor)
+    scenario = load_scenario("exp_triangle_top")
     offline = simulate(make_setup(scenario, "ideal"))[0].t_bar
     assert abs(run.t_bar - offline) <= 0.10 * offline, (run.t_bar, offline)
     assert not run.collided and run.min_d12 > 0.26

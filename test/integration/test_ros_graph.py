@@ -9,6 +9,7 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from airground_formation.analysis.bag_analysis import analyze_bag
+from airground_formation.analysis.live_graph import monitor_and_analysis, read_run
 from airground_formation.study.scenario import load_scenario
 from airground_formation.study.simulation import make_setup, simulate
 
@@ -65,9 +66,13 @@ def test_recorded_bag_is_complete_and_agrees(ros_env, tmp_path):
     result = analyze_bag(bags[0], scenario)
     offline = simulate(make_setup(scenario, "ideal"))[0]
     assert result.formation_reached and not result.collided
-    # the bag starts a little after the graph: its t-bar is at most the offline one + 10 %
-    assert result.t_bar <= offline.t_bar * 1.1
-    assert result.t_bar >= offline.t_bar * 0.85
+    # t-bar from the supervisor's start (the bag's first pose comes earlier, by however
+    # long the graph took to come up): the offline one within 10 %
+    run = read_run(bags[0], "line_segment")
+    assert abs(run["t_bar"] - offline.t_bar) <= 0.10 * offline.t_bar, (run, offline.t_bar)
+    # the monitor's t-bar is analyze's on the samples it had seen
+    monitor, seen = monitor_and_analysis(bags[0], "line_segment")
+    assert seen == pytest.approx(monitor, abs=1e-6), (seen, monitor)
 
 
 def test_every_rostest_is_listed(root):

@@ -39,7 +39,7 @@ class BadPosesTest(unittest.TestCase):
         for body in USERS:
             rospy.Subscriber("/mocap_relay/{}/status".format(body), MocapStatus, on_status,
                              queue_size=10)
-        log = FleetLog()
+        log = FleetLog(steps=True)   # ground commands at their steps' times
         started = []
         rospy.Subscriber("/formation/state", FormationState, lambda m: started.append(
             m.start_time.to_sec()) if m.state == FormationState.RUNNING else None)
@@ -83,8 +83,10 @@ class BadPosesTest(unittest.TestCase):
                         report.append(text)
                         self.assertTrue(ok, text)
                         continue
-                    # stale 0.1 s after the last good pose, plus 0.1 s to stop and deliver
-                    during = log.commands(robot, t0 + 0.2, t1 - 0.05)
+                    # stale 0.1 s after the last good pose (before t0), stopped at the next
+                    # step (0.02 s), every step until the good poses are back at t1: the
+                    # steps' own simulated times, however late this node hears of them
+                    during = log.commands(robot, t0 + 0.15, t1)
                     self.assertTrue(during and all(a == 0.0 and b == 0.0 for _, a, b in during),
                                     "{} moved during the {} poses of {}".format(robot, kind,
                                                                                body))

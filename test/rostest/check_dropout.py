@@ -2,12 +2,13 @@
 """rostest node: the stub stops ~body's mocap datagrams in each window of ~windows (one
 while the fleet moves, one after the formation is held). In each, every robot in
 ~affected stops within ~max_stop s of the pose going stale (last pose + stale_timeout):
-a ground robot commands zero velocity (Twist receipt times here) and stays stopped while
-the pose is missing (every command from ~max_stop after the pose went stale until the
-poses return is all-zero); the drone hovers: from then on every attitude it is commanded
+a ground robot commands zero velocity (at its controller's steps: ControlStep times) and
+stays stopped while the pose is missing (every command from ~max_stop after the pose went
+stale until the poses return is all-zero); the drone hovers: from then on every attitude it is commanded
 (AttitudeCommand stamps, taken by the controller) accelerates it against the velocity it
-had (braking) or is level, and it leaves the window no faster than it entered it. The formation is reached after the first window, was held before the
-last, and is held again after it."""
+had (braking) or is level, and it crosses the window no faster than it entered it. The
+formation is reached after the first window, was held before the last, and is held again
+after it."""
 
 import sys
 import unittest
@@ -27,7 +28,7 @@ class DropoutTest(unittest.TestCase):
         stale_timeout = float(rospy.get_param("~stale_timeout", 0.1))
         hold = float(rospy.get_param("~hold", 1.0))
         last_end = windows[-1][1]
-        log = FleetLog()
+        log = FleetLog(steps=True)   # ground commands at their steps' times
         ok = log.wait_for(lambda f: f.held_after(last_end + hold, hold) is not None,
                           float(rospy.get_param("~wall_timeout", 90.0)))
         report = []
@@ -46,8 +47,8 @@ class DropoutTest(unittest.TestCase):
                     before = log.commands(robot, start - 1.0, start)
                     self.assertTrue(any(a or b for _, a, b in before),
                                     "{} was not commanded before dropout {}".format(robot, k))
-                    # stopped from some command on until the poses return, with 0.1 s of
-                    # slack for this node's receipt clock; judged on every command of the
+                    # stopped from some step on until the poses return (the steps' own
+                    # times, whenever this node hears of them); judged on every step of the
                     # window, so that a zero command the guard sent while the pose was
                     # still fresh neither counts as the stop nor hides a later move
                     stopped = log.stopped_since(robot, start - 0.5, end - 0.1)

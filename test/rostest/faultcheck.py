@@ -9,7 +9,7 @@ import time
 import rospy
 from geometry_msgs.msg import PoseStamped, Twist
 
-from airground_formation.msg import AttitudeCommand, FormationError
+from airground_formation.msg import AttitudeCommand, ControlStep, FormationError
 
 BODIES = ("drone", "g1", "g2")
 G = 9.81
@@ -29,10 +29,15 @@ def velocity_of(poses, t0, t1):
 class FleetLog:
     """Subscribes to the poses, the commands and /formation/error and keeps them all."""
 
-    def __init__(self, bodies=BODIES):
+    def __init__(self, bodies=BODIES, steps=False):
+        """``steps``: the ground robots' commands from their controllers' ControlStep
+        (/<body>/control_step, the launch's publish_steps:=true), timed by the step's own
+        simulated time, instead of the cmd_vel Twists timed by their receipt here (which a
+        busy machine delays: this node is not paced)."""
         self.lock = threading.Lock()
         self.poses = {b: [] for b in bodies}      # (stamp, x, y)
-        # (time, a, b): v, w on receipt here, or roll, pitch at the controller's stamp
+        # (time, a, b): v, w on receipt here (or at the step, with steps), or roll, pitch
+        # at the controller's stamp
         self.cmds = {b: [] for b in bodies}
         self.errors = []                          # (stamp, held_for, t_bar)
         for body in bodies:
@@ -41,6 +46,9 @@ class FleetLog:
             if body == "drone":
                 rospy.Subscriber("/drone/cmd_attitude", AttitudeCommand, self._on_attitude,
                                  queue_size=200)
+            elif steps:
+                rospy.Subscriber("/{}/control_step".format(body), ControlStep,
+                                 self._on_step(body), queue_size=200)
             else:
                 rospy.Subscriber("/{}/cmd_vel".format(body), Twist, self._on_twist(body),
                                  queue_size=200)
@@ -56,6 +64,13 @@ class FleetLog:
     def _on_attitude(self, msg):
         with self.lock:
             self.cmds["drone"].append((msg.header.stamp.to_sec(), msg.roll, msg.pitch))
+
+    def _on_step(self, body):
+        def callback(msg):
+            if len(msg.command) == 2:
+                with self.lock:
+                    self.cmds[body].append((msg.step_time, msg.command[0], msg.command[1]))
+        return callback
 
     def _on_twist(self, body):
         def callback(msg):
@@ -95,12 +110,12 @@ class FleetLog:
         return max(stamps) if stamps else None
 
     def first_zero_command(self, body, after):
-        """Receipt time of the first all-zero command after ``after``, or None."""
+        """Time of the first all-zero command after ``after``, or None."""
         return next((t for t, a, b in self.cmds[body] if t >= after and a == 0.0 and b == 0.0),
                     None)
 
     def stopped_since(self, body, t0, t1):
-        """Receipt time of the first command in [t0, t1) from which every command up to t1
+        """Time of the first command in [t0, t1) from which every command up to t1
         is all-zero (the robot stopped and stayed stopped), or None when the last command
         before t1 moved it or there is none."""
         stopped = None

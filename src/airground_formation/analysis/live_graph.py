@@ -128,6 +128,23 @@ def monitor_t_bar(path: str) -> Optional[float]:
     return None if last is None else last[0]
 
 
+def monitor_and_analysis(path: str, scenario: str) -> Optional[Tuple[float, Optional[float]]]:
+    """(the formation monitor's last t-bar in the bag, `analyze`'s t-bar on the same poses:
+    from the supervisor's start to the newest sample the monitor had looked at); both from
+    the start, s. None when the monitor never reported a settled formation. The two are
+    equal to rounding: the monitor forms its samples as analyze does
+    (:mod:`airground_formation.core.formation`)."""
+    last = monitor_last(path)
+    start = supervisor_start(path)
+    if last is None or last[0] is None or start is None:
+        return None
+    t_bar, _, newest = last
+    sc = load_scenario(scenario)
+    origin = analyze_bag(path, sc).origin
+    seen = analyze_bag(path, sc, start=start - origin, end=newest - origin + 1e-6)
+    return t_bar, None if seen.t_bar is None else seen.t_bar - (start - origin)
+
+
 def first_pose_stamp(path: str) -> Optional[float]:
     """The first stamp of any body's pose in the bag (the analysis' time origin)."""
     from airground_formation.analysis.bagfile import PoseStreams

@@ -47,10 +47,13 @@ def main() -> None:
     clock_pub = rospy.Publisher("/clock", Clock, queue_size=10) if publish_clock else None
     core = RelayCore(bodies, limits, frequency, use_sender_stamp)
     tracks = core.tracks
-    pose_pubs = {b: rospy.Publisher(params.POSE_TOPIC.format(b), PoseStamped, queue_size=1)
+    # every subscriber gets every pose (rospy drops per connection when its queue is
+    # full): the recorder and the formation monitor see the same samples, and a
+    # controller keeps the newest anyway (its own subscriber's queue is 1)
+    pose_pubs = {b: rospy.Publisher(params.POSE_TOPIC.format(b), PoseStamped, queue_size=50)
                  for b in bodies}
     twist_pubs = {b: rospy.Publisher("/vrpn_client_node/{}/twist".format(b), TwistStamped,
-                                     queue_size=1) for b in bodies}
+                                     queue_size=50) for b in bodies}
     # what tf2_ros's TransformBroadcaster does: TFMessage on /tf
     tf_pub = rospy.Publisher("/tf", TFMessage, queue_size=100) if broadcast_tf else None
     stale_pubs = {b: rospy.Publisher("/vrpn_client_node/{}/stale".format(b), Bool,
