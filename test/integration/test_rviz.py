@@ -372,9 +372,11 @@ def look(png, poses, markers, config=None):
 
 
 def look_until_drawn(env, png_dir, poses, markers, deadline_s, started, config=None,
-                     done=lambda problems: not problems):
+                     done=lambda problems: not problems, want_ok=False):
     """Screenshots of the whole screen until ``done(problems)`` (by default: the look finds
-    nothing wrong), or the deadline; returns (problems, facts, png, times) of the last one."""
+    nothing wrong) and, with ``want_ok``, rviz's global status reads Ok (a transient Warn
+    while the first transforms arrive is looked at again), or the deadline; returns
+    (problems, facts, png, times) of the last one."""
     end = time.time() + deadline_s
     times = {}
     k = 0
@@ -385,7 +387,8 @@ def look_until_drawn(env, png_dir, poses, markers, deadline_s, started, config=N
         problems, facts = look(png, poses, markers, config)
         if "panel" in facts and "first_frame" not in times:
             times["first_frame"] = time.time() - started
-        if done(problems) or time.time() > end:
+        if (done(problems) and (not want_ok or facts.get("status") == "Ok")) \
+                or time.time() > end:
             times["looked"] = time.time() - started
             times["screenshots"] = k
             return problems, facts, png, times
@@ -538,7 +541,8 @@ def run_live_rviz_check(ros_env, tmp_path, scenario="triangle_top", rate=3.0,
             assert rc == 0, text + tail(tmp_path / "sim.log")
             seen = json.load(open(str(out)))
             problems, facts, png, times = look_until_drawn(env, tmp_path, seen["poses"],
-                                                           seen["markers"], 60.0, started)
+                                                           seen["markers"], 60.0, started,
+                                                           want_ok=require_ok)
         errors = rviz_log_errors(env["ROS_HOME"])
     print("live rviz: {} {}; screenshot {}".format(json.dumps(times), json.dumps(facts), png))
     assert not problems, "\n".join(problems)

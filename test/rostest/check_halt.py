@@ -10,9 +10,8 @@ import unittest
 
 import rospy
 import rostest
-from geometry_msgs.msg import Twist
 
-from airground_formation.msg import FormationError, FormationState
+from airground_formation.msg import ControlStep, FormationError, FormationState
 from airground_formation.study.scenario import load_scenario
 from airground_formation.study.simulation import make_setup, simulate
 
@@ -22,8 +21,6 @@ class HaltTest(unittest.TestCase):
         rospy.init_node("check_halt")
         name = rospy.get_param("~scenario")
         margin = float(rospy.get_param("~margin", 2.0))
-        offline = simulate(make_setup(load_scenario(name), "no_apf"))[0]
-        self.assertTrue(offline.collided)
         state = {"collision_at": None, "start": None, "t_bar": None}
         cmds = {"g1": [], "g2": []}
 
@@ -34,12 +31,15 @@ class HaltTest(unittest.TestCase):
                 state["collision_at"] = t
             state["t_bar"] = None if math.isnan(msg.t_bar) else msg.t_bar
 
-        def on_cmd(body):
+        def on_step(body):
+            # the controller's own step time (ControlStep), whenever this node hears of it
             def callback(msg):
-                now = rospy.get_time()
-                cmds[body].append((now, msg.linear.x, msg.angular.z))
-                if state.get("moving") is None and (msg.linear.x or msg.angular.z):
-                    state["moving"] = now  # the robots stand still until commanded
+                if len(msg.command) != 2:
+                    return
+                v, w = msg.command
+                cmds[body].append((msg.step_time, v, w))
+                if state.get("moving") is None and (v or w):
+                    state["moving"] = msg.step_time  # they stand still until commanded
             return callback
 
         def on_state(msg):
@@ -48,8 +48,11 @@ class HaltTest(unittest.TestCase):
 
         rospy.Subscriber("/formation/state", FormationState, on_state, queue_size=5)
         rospy.Subscriber("/formation/error", FormationError, on_error, queue_size=50)
-        rospy.Subscriber("/g1/cmd_vel", Twist, on_cmd("g1"), queue_size=100)
-        rospy.Subscriber("/g2/cmd_vel", Twist, on_cmd("g2"), queue_size=100)
+        rospy.Subscriber("/g1/control_step", ControlStep, on_step("g1"), queue_size=200)
+        rospy.Subscriber("/g2/control_step", ControlStep, on_step("g2"), queue_size=200)
+        # the offline run once subscribed: the graph does not wait for this node
+        offline = simulate(make_setup(load_scenario(name), "no_apf"))[0]
+        self.assertTrue(offline.collided)
         deadline = time.monotonic() + 60.0
         while time.monotonic() < deadline:
             hit = state["collision_at"]
@@ -60,7 +63,7 @@ class HaltTest(unittest.TestCase):
         self.assertIsNotNone(hit, "no collision without APF")
         self.assertIsNotNone(state.get("moving"), "the robots never moved")
         self.assertIsNotNone(state.get("started"), "the supervisor never started the run")
-        self.assertGreaterEqual(state["moving"], state["started"] - 0.1)  # not before it
+        self.assertGreaterEqual(state["moving"], state["started"])  # not before it
         rospy.loginfo("check_halt: collision %.2f s after the start (offline %.2f s)",
                       hit - state["started"], offline.first_collision_time)
         self.assertLess(abs((hit - state["started"]) - offline.first_collision_time), margin)

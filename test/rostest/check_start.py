@@ -37,7 +37,6 @@ MOVED = 0.005      # m: more than the mocap noise (2e-4 m) ever shows on a robot
 #: noisy poses whose slowest pole is 0.9988 a step: it wanders by millimetres (5.06 mm seen
 #: in 5.8 s). 3 cm is still far below any move towards its goal (metres away).
 DRONE_HOLD = 0.03
-CLOCK_LAG = 0.1    # s of sim time this node's clock may lag the controllers' clock
 
 
 def _moved_before(log, body, t):
@@ -64,7 +63,7 @@ class StartTest(unittest.TestCase):
         hold = float(rospy.get_param("~hold", 2.0))
         watchdog = float(rospy.get_param("~watchdog", 0.25))
         wall_timeout = float(rospy.get_param("~wall_timeout", 150.0))
-        log = FleetLog()
+        log = FleetLog(steps=True)   # ground commands at their steps' own times
         states = []
         rospy.Subscriber("/formation/state", FormationState,
                          lambda m: states.append((m.state, m.start_time.to_sec(),
@@ -107,17 +106,17 @@ class StartTest(unittest.TestCase):
         rospy.loginfo("check_start: start at %.3f s; first non-zero commands %s; moved before "
                       "the start: %s", start, firsts, moved)
         for body in ("g1", "g2"):
-            # on receipt here, by this node's clock, which may lag the controllers' by a
-            # few /clock messages (CLOCK_LAG); the strict check is the pose's (below)
-            self.assertGreaterEqual(firsts[body], start - CLOCK_LAG, "{} commanded at {:.3f} "
-                                    "s, before the start {:.3f} s".format(body, firsts[body],
-                                                                         start))
+            # the step's own time (ControlStep), not when this node heard of it
+            self.assertGreaterEqual(firsts[body], start, "{} commanded at {:.3f} s, before "
+                                    "the start {:.3f} s".format(body, firsts[body], start))
         # The drone holds its start position until the start (small attitude commands that
         # keep it where it is): it must not move, like the robots.
         self.assertFalse(moved, "moved before the start: {}".format(moved))
         # Both robots' first commands are their first ticks at or after the start, one
-        # control period apart at most; received here with the graph's latency, so the
-        # bound checked is loose (25 periods) and the measured skew is logged.
+        # control period apart unless a timer fires late on a busy machine (the pacing
+        # lets the clock go on after 0.25 s of wall time without a command), so the bound
+        # checked is loose (25 periods: without the barrier the skew is seconds) and the
+        # measured skew is logged.
         skew = abs(firsts["g1"] - firsts["g2"])
         rospy.loginfo("check_start: first-command skew G1-G2 %.3f s (control period %.2f s)",
                       skew, DT)
