@@ -50,9 +50,36 @@ def test_a_body_whose_stamps_stop_advancing_is_not_waited_for():
     assert pacer.limit(10.3) == math.inf
 
 
+def test_a_station_that_stalls_as_a_whole_is_waited_for_up_to_the_stall_limit():
+    """Every body's stamps stop within one period (the bridge, which sends them all,
+    descheduled): the world waits for the ones that went quiet last, up to stall_limit s
+    of wall time after they timed out, then runs free (the station is gone). One body
+    quiet while the others go on is a fault of its own, not waited for."""
+    pacer = Pacer(max_lag=0.04, timeout=0.25, stall_limit=2.0)
+    for k in range(10):
+        pacer.command("drone", 1.0 + 0.02 * k, wall=10.0 + 0.02 * k)
+        pacer.command("g1", 0.99 + 0.02 * k, wall=10.0 + 0.02 * k)
+        pacer.command("g2", 1.0 + 0.02 * k, wall=10.01 + 0.02 * k)
+    assert pacer.limit(10.3) == pytest.approx(1.17 + 0.04)    # live: the oldest newest
+    assert pacer.limit(11.0) == pytest.approx(1.17 + 0.04)    # all quiet: still held
+    assert pacer.limit(10.19 + 0.25 + 2.0 - 0.01) == pytest.approx(1.21)
+    assert pacer.limit(10.19 + 0.25 + 2.0 + 0.01) == math.inf  # gone
+    pacer.command("g1", 1.5, wall=13.0)                         # back: paced again
+    assert pacer.limit(13.0) == pytest.approx(1.54)
+    # g1 quiet for good while the others go on: not waited for, nor when they stop
+    for k in range(30):
+        pacer.command("drone", 2.0 + 0.02 * k, wall=13.02 + 0.02 * k)
+        pacer.command("g2", 2.0 + 0.02 * k, wall=13.02 + 0.02 * k)
+    assert pacer.limit(13.6) == pytest.approx(2.58 + 0.04)
+    pacer.forget("drone")
+    pacer.forget("g2")
+    assert pacer.limit(13.7) == math.inf
+
+
 @pytest.mark.parametrize("kwargs", [{"max_lag": 0.0}, {"max_lag": -1.0},
                                     {"max_lag": math.nan}, {"timeout": 0.0},
-                                    {"timeout": math.inf}])
+                                    {"timeout": math.inf}, {"stall_limit": -1.0},
+                                    {"stall_limit": math.inf}])
 def test_bad_parameters_are_refused(kwargs):
     with pytest.raises(ValueError):
         Pacer(**kwargs)
@@ -136,9 +163,10 @@ def test_the_world_waits_for_a_station_that_lags(served):
 
 def test_a_station_that_stops_commanding_is_not_waited_for(served):
     """Held while commands come (every 2 ms or later: the timeout, 2 s, is generous for a
-    starved test thread), free again after 2 s of silence, and not before."""
-    timeout = 2.0
-    pacer = Pacer(max_lag=DEFAULT_MAX_LAG, timeout=timeout)
+    starved test thread), free again after 2 s of silence and the stall limit (the one
+    body is the whole station: a stall is waited for that long), and not before."""
+    timeout, stall = 2.0, 0.5
+    pacer = Pacer(max_lag=DEFAULT_MAX_LAG, timeout=timeout, stall_limit=stall)
     s = served(pacer, idle_timeout=60.0)   # the silent link is not closed meanwhile
     stamp, command = lagging(s)
 
@@ -152,7 +180,7 @@ def test_a_station_that_stops_commanding_is_not_waited_for(served):
     # silence (a controller killed): after the timeout the world runs free, as without
     # pacing, and the robot's watchdog acts in simulated time
     wait_for(lambda: s.world.time > held_at + 0.5, 20.0, "the world to run free")
-    assert time.monotonic() - last_sent >= timeout   # not before the timeout
+    assert time.monotonic() - last_sent >= timeout + stall   # not before
 
 
 def test_without_a_pacer_the_world_runs_ahead_of_a_lagging_station(served):
