@@ -8,6 +8,7 @@ import math
 import os
 import signal
 import sys
+import time
 import unittest
 import xmlrpc.client
 
@@ -25,7 +26,10 @@ def node_pid(name):
         uri = rosgraph.Master(rospy.get_name()).lookupNode(name)
     except rosgraph.MasterError:
         return None
-    code, _, pid = xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())
+    try:
+        code, _, pid = xmlrpc.client.ServerProxy(uri).getPid(rospy.get_name())
+    except OSError:   # the master still lists the killed node's URI: nobody answers there
+        return None
     return pid if code == 1 else None
 
 
@@ -53,7 +57,12 @@ class RespawnTest(unittest.TestCase):
         after = killed + 0.05
         resumed = log.wait_for(lambda f: f.commands(robot, after, math.inf), 60.0)
         self.assertTrue(resumed, "{} was not respawned".format(node))
+        # the respawned node's pid, once the master lists its new URI
+        deadline = time.monotonic() + 30.0
         new_pid = node_pid(node)
+        while new_pid in (None, pid) and time.monotonic() < deadline:
+            time.sleep(0.05)   # a poll of the master with a deadline, not a wait for time
+            new_pid = node_pid(node)
         ok = log.wait_for(lambda f: f.held_after(killed + 1.0, hold) is not None, 60.0)
         with log.lock:
             first_new = log.commands(robot, after, math.inf)[0][0]

@@ -42,7 +42,8 @@ def main() -> None:
     ctl = GatedDroneController(gains, scenario.target, params.pose_limits(),
                                tilt_limit=tilt_limit)
     lock = threading.Lock()
-    pub = rospy.Publisher("/drone/cmd_attitude", AttitudeCommand, queue_size=1)
+    # queue 10: every subscriber (the bridge, a recorder, rostopic) gets every command
+    pub = rospy.Publisher("/drone/cmd_attitude", AttitudeCommand, queue_size=10)
     # ~trigger: timer (default) steps at each tick; pose steps on the first pose at or
     # after each period boundary, the timer its watchdog (StepSchedule)
     schedule = params.schedule(gains.model.dt)

@@ -52,7 +52,8 @@ def main() -> None:
         params.fatal("ground_controller", exc)
     lock = threading.Lock()
     reference = "drone" if role == "g1" else "g1"
-    pub = rospy.Publisher("/{}/cmd_vel".format(role), Twist, queue_size=1)
+    # queue 10: every subscriber (the bridge, a recorder, rostopic) gets every command
+    pub = rospy.Publisher("/{}/cmd_vel".format(role), Twist, queue_size=10)
     # ~trigger: timer (default) steps at each tick; pose once the own and reference poses
     # are past the next period boundary, the timer its watchdog (StepSchedule)
     schedule = params.schedule(gains.model.dt)
