@@ -162,24 +162,47 @@ class FleetLog:
         every attitude commanded from ``t_from`` on (AttitudeCommand stamps) accelerates
         it ((g roll, -g pitch) in the world frame, model (5)) against the velocity it had
         before ``start`` or not at all (braking, then level), and it crossed the window no
-        faster than it entered it (+0.02 m/s): its mean velocity from its last pose before
-        ``start`` to its first after ``end``. That is the window's alone: a velocity
-        measured after the window (as this was once) also has the controller's answer to
-        the poses that came back, which a loaded machine shifts and which is no hover."""
+        faster than it went before the hover began: its mean velocity from its last pose
+        before ``start`` to its first after ``end`` (the window's alone, not the
+        controller's answer to the poses that came back) at most its fastest before
+        ``t_from``, plus what the last command before it adds in 0.1 s (the attitude loop's
+        lag and the command's delivery), plus 0.02 m/s. Its velocity until ``t_from`` is
+        the one measured before ``start`` carried on by the commands: until the
+        pose is stale the law flies on, and a drone that enters the window accelerating
+        (seen: at 0.004 m/s, turning round) leaves its first 0.1 s faster."""
         before = velocity_of(self.poses["drone"], start - 0.3, start)
         p0 = [p for p in self.poses["drone"] if p[0] < start]
         p1 = [p for p in self.poses["drone"] if p[0] >= end]
         during = self.commands("drone", t_from, end - 0.1)
-        if not (before and p0 and p1 and during):
+        fit = [p[0] for p in p0 if p[0] >= start - 0.3]
+        if not (before and p0 and p1 and during and fit):
             return False, "no drone poses or commands around [{}, {})".format(start, end)
         (s0, x0, y0), (s1, x1, y1) = p0[-1], p1[0]
         along = max(G * roll * before[0] - G * pitch * before[1] for _, roll, pitch in during)
-        v0, across = math.hypot(*before), math.hypot(x1 - x0, y1 - y0) / (s1 - s0)
-        text = "drone entered [{}, {}) at {:.3f} m/s and crossed it at {:.3f} m/s".format(
-            start, end, v0, across)
+        # the velocity measured is the one at the middle of its fit window; the commands
+        # (piecewise constant from their stamps) carry it on to t_from
+        t = sum(fit) / len(fit)
+        cmds = sorted(self.cmds["drone"])
+        roll, pitch = next(((r, q) for s, r, q in reversed(cmds) if s <= t), (0.0, 0.0))
+        vx, vy = before
+        fastest = math.hypot(vx, vy)   # speed is linear between commands: the fastest is
+        for s, r, q in [c for c in cmds if t < c[0] < t_from] + [(t_from, None, None)]:
+            vx, vy = vx + G * roll * (s - t), vy - G * pitch * (s - t)
+            fastest = max(fastest, math.hypot(vx, vy))   # at a command's stamp
+            t = s
+            if r is not None:
+                roll, pitch = r, q
+        v0, v_hover = math.hypot(*before), math.hypot(vx, vy)
+        lag = 0.1 * G * math.hypot(roll, pitch)
+        across = math.hypot(x1 - x0, y1 - y0) / (s1 - s0)
+        text = ("drone entered [{}, {}) at {:.3f} m/s, was at {:.3f} m/s when the hover began "
+                "(at most {:.3f} before it, +{:.3f} for the lag) and crossed the window at "
+                "{:.3f} m/s".format(start, end, v0, v_hover, fastest, lag, across))
         if along > 1e-9:
             return False, text + ", accelerated along its velocity"
-        return across <= v0 + 0.02, text
+        # from t_from on it only brakes or levels: nowhere in the window faster than it
+        # was before that (and the lag), so neither on the mean
+        return across <= fastest + lag + 0.02, text
 
     def moved(self, body, t0, t1):
         """Largest distance from its pose at t0 the body reached in [t0, t1)."""
