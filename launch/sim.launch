@@ -38,6 +38,8 @@
   <arg name="delay_drone" default="0" doc="seconds by which the drone controller's process start is delayed (tests)"/>
   <arg name="delay_g1" default="0" doc="seconds by which G1's controller's process start is delayed (tests)"/>
   <arg name="delay_g2" default="0" doc="seconds by which G2's controller's process start is delayed (tests)"/>
+  <arg name="delay_bridge" default="0" doc="seconds by which the tcp_bridge's process start is delayed (tests)"/>
+  <arg name="wait_for_links" default="true" doc="the start also waits for the bridge's link to every agent's robot; false: controllers only (tests)"/>
   <arg name="stub" default="true" doc="false: no stub node (a bench runs its own on the same ports, e.g. bench/bench_latency.py)"/>
   <arg name="trigger" default="timer" doc="controllers: timer (a step at each 1/dt tick) or pose (on the first pose at or after each period boundary, the timer a watchdog; docs/protocol.md, 'The loop's latency')"/>
   <arg name="publish_steps" default="false" doc="controllers: a ControlStep per step on /drone/control_step, /g1/control_step, /g2/control_step (diagnostics)"/>
@@ -113,6 +115,7 @@
     <node name="formation_supervisor" pkg="airground_formation" type="formation_supervisor"
           output="screen">
       <param name="auto_start" value="$(arg auto_start)"/>
+      <param name="wait_for_links" value="$(arg wait_for_links)"/>
       <param if="$(arg record)" name="recorder" value="/recorder"/>
       <rosparam if="$(arg record)" param="record_topics" subst_value="true">$(eval str(arg('record_topics').split()))</rosparam>
     </node>
@@ -136,7 +139,8 @@
     </node>
   </group>
 
-  <node name="tcp_bridge" pkg="airground_formation" type="tcp_bridge">
+  <node name="tcp_bridge" pkg="airground_formation" type="tcp_bridge"
+        launch-prefix="bash -c 'sleep $(arg delay_bridge); $0 $@'">
     <param name="host" value="127.0.0.1"/>
     <param name="port" value="$(arg command_port)"/>
     <param name="stop_drone" value="$(arg stop_drone)"/>

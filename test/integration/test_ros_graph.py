@@ -18,7 +18,8 @@ ROSTESTS = ("formation_triangle_top.test", "formation_line_segment.test",
             "no_apf_halt.test", "teleop.test", "avoid_cones.test", "avoid_cones_swapped.test",
             "jammer_script.test", "fault_dropout_drone.test", "fault_dropout_g1.test",
             "fault_bad_poses.test", "fault_link_loss.test", "fault_respawn.test",
-            "start_skew_estop.test", "start_no_barrier.test", "fault_mocap_pause.test",
+            "start_skew_estop.test", "start_no_barrier.test", "start_bridge_late.test",
+            "fault_mocap_pause.test",
             "jetbot_ros_backend.test")
 
 

@@ -9,7 +9,9 @@
   no collision; the formation is reached. With
   ~stop_at > 0, /formation/stop at that many seconds after the start brings every robot
   to rest within one watchdog period and the drone to a hover, and /formation/start
-  resumes the run, which reaches the formation again.
+  resumes the run, which reaches the formation again. With ~onset > 0, each robot's pose
+  starts moving (by more than MOVED) within ~onset s of the start: the robots' commands
+  reached them from the start on (the bridge's links were up).
 * no_barrier (the launch's start_barrier:=false): a robot moves before the late
   controller's first command (the barrier is what prevents it), and the collision guard
   still keeps G1 and G2 apart over the next ~watch seconds.
@@ -50,6 +52,17 @@ def _moved_before(log, body, t):
     return any(math.hypot(x - x0, y - y0) > limit for _, x, y in poses)
 
 
+def _motion_onset(log, body, start):
+    """The stamp of the body's first pose after ``start`` more than MOVED from where it
+    stood at the start; None if it has not moved yet."""
+    before = [(x, y) for s, x, y in log.poses[body] if s <= start]
+    if not before:
+        return None
+    x0, y0 = before[-1]
+    return next((s for s, x, y in log.poses[body]
+                 if s > start and math.hypot(x - x0, y - y0) > MOVED), None)
+
+
 def _first_nonzero(log, body, after=-math.inf):
     return next((t for t, a, b in log.cmds[body] if t >= after and (a != 0.0 or b != 0.0)), None)
 
@@ -60,6 +73,7 @@ class StartTest(unittest.TestCase):
         expect = rospy.get_param("~expect", "barrier")
         late = rospy.get_param("~late", "g1")
         stop_at = float(rospy.get_param("~stop_at", 0.0))
+        onset = float(rospy.get_param("~onset", 0.0))
         hold = float(rospy.get_param("~hold", 2.0))
         watchdog = float(rospy.get_param("~watchdog", 0.25))
         wall_timeout = float(rospy.get_param("~wall_timeout", 150.0))
@@ -121,6 +135,18 @@ class StartTest(unittest.TestCase):
         rospy.loginfo("check_start: first-command skew G1-G2 %.3f s (control period %.2f s)",
                       skew, DT)
         self.assertLess(skew, 25 * DT)
+        if onset > 0:
+            # a robot at 0.5 m/s moves MOVED in 10 ms: a bound of several control periods
+            # tells a robot reached from the start from one whose link came up later
+            log.wait_for(lambda lg: rospy.get_time() >= start + onset + 2.0, wall_timeout)
+            with log.lock:
+                onsets = {b: _motion_onset(log, b, start) for b in ("g1", "g2")}
+            rospy.loginfo("check_start: robots moving from %s (start %.3f s)", onsets, start)
+            for body, when in onsets.items():
+                self.assertIsNotNone(when, "{} never moved after the start".format(body))
+                self.assertLessEqual(when - start, onset, "{} started moving {:.3f} s after "
+                                     "the start: its commands did not reach it".format(
+                                         body, when - start))
         if stop_at > 0:
             self._stop_and_resume(log, start + stop_at, watchdog, hold, wall_timeout)
         self.assertTrue(log.wait_for(lambda lg: lg.held_after(start, hold) is not None,

@@ -225,3 +225,36 @@ def test_the_monitor_stays_bounded_when_a_body_is_never_tracked():
     pending = sum(len(r) for r in core.join._drone)
     assert pending <= 120 * HORIZON + 2
     assert len(core.join.joins["g1"].pending) <= 120 * (HORIZON + core.max_gap) + 2
+
+
+def test_the_start_waits_for_the_bridges_link_to_every_robot():
+    # every controller ready, but the bridge's link to G1's robot is not up: a start now
+    # would command a robot that nothing reaches, which then starts late
+    sup = StartSupervisor(auto_start=True, wait_for_links=True)
+    _all_ready(sup, 1.0)
+    assert sup.not_ready(1.0) == ["drone link", "g1 link", "g2 link"] and not sup.step(1.0)
+    for agent in ("drone", "g1", "g2"):
+        sup.link_status(agent, agent != "g1", 1.0)
+    assert sup.not_ready(1.0) == ["g1 link"] and not sup.step(1.0)
+    ok, why = sup.request_start(1.0)
+    assert not ok and why == "not ready: g1 link"
+    sup.link_status("g1", True, 1.1)
+    _all_ready(sup, 1.1)
+    assert sup.step(1.1) and sup.start_time == pytest.approx(1.3)
+
+
+def test_a_link_report_that_stops_coming_does_not_count():
+    from airground_formation.station.start import LINK_TIMEOUT
+    sup = StartSupervisor(auto_start=False, wait_for_links=True)
+    for agent in ("drone", "g1", "g2"):
+        sup.link_status(agent, True, 0.0)
+    _all_ready(sup, LINK_TIMEOUT + 0.01)
+    assert sup.not_ready(LINK_TIMEOUT + 0.01) == ["drone link", "g1 link", "g2 link"]
+    sup.link_status("jammer", True, 0.0)   # not an agent: ignored
+    assert "jammer link" not in sup.not_ready(0.0)
+
+
+def test_links_are_not_waited_for_unless_asked():
+    sup = StartSupervisor(auto_start=True)
+    _all_ready(sup, 1.0)
+    assert sup.not_ready(1.0) == [] and sup.step(1.0)

@@ -1,7 +1,8 @@
 """The formation_supervisor node: the synchronised start and the emergency stop.
 
-Collects each controller's readiness (``/formation/ready/<agent>``), and with
-``~recorder`` set, waits until that node has subscribed to every topic of
+Collects each controller's readiness (``/formation/ready/<agent>``), with
+``~wait_for_links`` (default true) the bridge's link to each agent's robot
+(``/bridge/<agent>/status``, LinkStatus: connected), and with ``~recorder`` set, waits until that node has subscribed to every topic of
 ``~record_topics`` and is connected to each topic's publishers; publishes the run's state, latched, on ``/formation/state``
 (FormationState). ``~auto_start`` starts as soon as all are ready; otherwise the
 operator starts with ``/formation/start`` (std_srvs/Trigger), refused with the reason
@@ -16,7 +17,7 @@ import rospy
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger, TriggerResponse
 
-from airground_formation.msg import FormationState
+from airground_formation.msg import FormationState, LinkStatus
 from airground_formation.ros import params
 from airground_formation.station.start import AGENTS, RunState, StartSupervisor
 
@@ -61,7 +62,8 @@ def main() -> None:
     try:
         core = StartSupervisor(agents, auto_start=bool(params.param("auto_start", True)),
                                wait_for_recorder=bool(recorder),
-                               start_lead=params.number("start_lead", 0.2, nonnegative=True))
+                               start_lead=params.number("start_lead", 0.2, nonnegative=True),
+                               wait_for_links=bool(params.param("wait_for_links", True)))
     except ValueError as exc:
         params.fatal(rospy.get_name(), exc)
     lock = threading.Lock()
@@ -91,8 +93,17 @@ def main() -> None:
                 core.report(agent, msg.data, rospy.get_time())
         return callback
 
+    def linked(agent):
+        def callback(msg):
+            with lock:
+                core.link_status(agent, msg.connected, rospy.get_time())
+        return callback
+
     for agent in agents:
         rospy.Subscriber("/formation/ready/" + agent, Bool, reported(agent), queue_size=10)
+        if core.wait_for_links:
+            rospy.Subscriber("/bridge/{}/status".format(agent), LinkStatus, linked(agent),
+                             queue_size=10)
 
     def on_start(_req):
         with lock:

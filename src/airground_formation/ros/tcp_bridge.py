@@ -91,6 +91,18 @@ def main() -> None:
                    for b in bodies}
     was_connected = {b: False for b in bodies}
 
+    def publish_status(body):
+        link = links[body]
+        msg = LinkStatus()
+        msg.header.stamp = rospy.Time.now()
+        msg.body, msg.peer = body, "{}:{}".format(*addresses[body])
+        msg.connected = link.connected
+        msg.reconnects = max(0, link.counters.connects - 1)
+        msg.frames_sent = link.counters.frames_sent
+        msg.send_failures = link.counters.send_failures
+        msg.backoff = 0.0 if link.connected else link.backoff
+        status_pubs[body].publish(msg)
+
     def poll(_event):
         if gate.stopped:
             send_stops()
@@ -101,18 +113,11 @@ def main() -> None:
                 (rospy.loginfo if up else rospy.logwarn)("tcp_bridge: %s link %s", body,
                                                          "up" if up else "down")
                 was_connected[body] = up
+                publish_status(body)   # at once: the supervisor's start waits for it
 
     def status(_event):
-        for body, link in links.items():
-            msg = LinkStatus()
-            msg.header.stamp = rospy.Time.now()
-            msg.body, msg.peer = body, "{}:{}".format(*addresses[body])
-            msg.connected = link.connected
-            msg.reconnects = max(0, link.counters.connects - 1)
-            msg.frames_sent = link.counters.frames_sent
-            msg.send_failures = link.counters.send_failures
-            msg.backoff = 0.0 if link.connected else link.backoff
-            status_pubs[body].publish(msg)
+        for body in links:
+            publish_status(body)
 
     params.timer(0.05, poll)
     params.timer(0.5, status)

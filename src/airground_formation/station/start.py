@@ -2,8 +2,10 @@
 
 The paper's safety rests on every agent starting at once; a real graph never does (a
 controller whose process starts 0.7 s late let G1 and G2 collide, design.md section 6).
-So no agent is commanded to move until every controller is up with fresh inputs (and,
-when a run is recorded, the recorder has subscribed): then all start at one start time.
+So no agent is commanded to move until every controller is up with fresh inputs, the
+bridge's link to every agent's robot is up (a command a controller sends while the link is
+down reaches no robot: that robot would start late however well the controllers agree),
+and, when a run is recorded, the recorder has subscribed: then all start at one start time.
 
 * :class:`StartSupervisor` is the supervisor node's logic: it collects each agent's
   readiness, starts the run (at once with ``auto_start``, else on the operator's request),
@@ -33,6 +35,10 @@ AGENTS = ("drone", "g1", "g2")
 #: A readiness report older than this (s) no longer counts: its controller may be dead.
 READY_TIMEOUT = 1.0
 
+#: A link report of the bridge older than this (s) no longer counts (it reports every
+#: 0.5 s, and at once when a link goes up or down).
+LINK_TIMEOUT = 2.0
+
 #: The start time lies this far (s) after the decision, so that every controller has the
 #: latched state before it: their first commands then fall within one control period.
 START_LEAD = 0.2
@@ -41,23 +47,28 @@ START_LEAD = 0.2
 class StartSupervisor:
     """Readiness in, the run's state out.
 
-    ``agents`` are the controllers to wait for; ``wait_for_recorder`` adds the recorder
-    (reported through :meth:`recorder_ready`). ``auto_start`` starts as soon as all are
+    ``agents`` are the controllers to wait for; ``wait_for_links`` adds the bridge's link
+    to each agent's robot (:meth:`link_status`, "<agent> link" while it is not up);
+    ``wait_for_recorder`` adds the recorder (reported through :meth:`recorder_ready`). ``auto_start`` starts as soon as all are
     ready; otherwise :meth:`request_start` does, and is refused while some are not.
     """
 
     def __init__(self, agents: Sequence[str] = AGENTS, auto_start: bool = True,
                  wait_for_recorder: bool = False, ready_timeout: float = READY_TIMEOUT,
-                 start_lead: float = START_LEAD) -> None:
+                 start_lead: float = START_LEAD, wait_for_links: bool = False,
+                 link_timeout: float = LINK_TIMEOUT) -> None:
         if not agents:
             raise ValueError("agents: need at least one agent to start")
-        for name, value in (("ready_timeout", ready_timeout), ("start_lead", start_lead)):
+        for name, value in (("ready_timeout", ready_timeout), ("start_lead", start_lead),
+                            ("link_timeout", link_timeout)):
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError("{} must be finite and >= 0, got {!r}".format(name, value))
         self.agents = tuple(agents)
         self.auto_start = auto_start
         self.wait_for_recorder = wait_for_recorder
+        self.wait_for_links = wait_for_links
         self.ready_timeout = ready_timeout
+        self.link_timeout = link_timeout
         self.start_lead = start_lead
         self.state = RunState.WAITING
         self.start_time = None  # type: Optional[float]
@@ -66,6 +77,7 @@ class StartSupervisor:
         self.starts = 0
         self.stops = 0
         self._ready = {}  # type: Dict[str, Tuple[bool, float]]
+        self._links = {}  # type: Dict[str, Tuple[bool, float]]
         self._recorder = False
 
     def report(self, agent: str, ready: bool, now: float) -> None:
@@ -73,16 +85,27 @@ class StartSupervisor:
         if agent in self.agents:
             self._ready[agent] = (bool(ready), now)
 
+    def link_status(self, agent: str, connected: bool, now: float) -> None:
+        """The bridge's word on its link to ``agent``'s robot (LinkStatus.connected)."""
+        if agent in self.agents:
+            self._links[agent] = (bool(connected), now)
+
     def recorder_ready(self, ready: bool) -> None:
         self._recorder = bool(ready)
 
     def not_ready(self, now: float) -> List[str]:
-        """The agents (and "recorder") that hold the start back, in a fixed order."""
+        """The agents, their links ("g1 link") and "recorder" that hold the start back,
+        in a fixed order."""
         missing = []
         for agent in self.agents:
             ready, when = self._ready.get(agent, (False, -math.inf))
             if not ready or not 0.0 <= now - when <= self.ready_timeout:
                 missing.append(agent)
+        if self.wait_for_links:
+            for agent in self.agents:
+                up, when = self._links.get(agent, (False, -math.inf))
+                if not up or not 0.0 <= now - when <= self.link_timeout:
+                    missing.append(agent + " link")
         if self.wait_for_recorder and not self._recorder:
             missing.append("recorder")
         return missing
