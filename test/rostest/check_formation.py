@@ -3,7 +3,12 @@
 with t-bar within ~tolerance of the offline study of the same scenario, and (with
 ~max_wall) plays ~sim_span seconds of simulated time within that much wall time. The
 relay's TF (world -> each body, as vrpn_client_ros broadcasts it), read back through
-tf2_ros's own buffer, is the pose of the same stamp."""
+tf2_ros's own buffer, is the pose of the same stamp.
+
+With ~formation false only the clock and the TF are checked: an unpaced run (max_lag 0)
+at a rate the machine cannot keep under load is not faithful (docs/reliability.md), so
+whether it forms as the offline study says depends on how busy the machine is, and the
+paced rostests are the ones that check the formation."""
 
 import math
 import sys
@@ -29,6 +34,7 @@ class FormationTest(unittest.TestCase):
         tolerance = float(rospy.get_param("~tolerance", 0.10))
         sim_span = float(rospy.get_param("~sim_span", 0.0))
         max_wall = float(rospy.get_param("~max_wall", 0.0))
+        formation = bool(rospy.get_param("~formation", True))
         scenario = load_scenario(name)
         offline = simulate(make_setup(scenario, "ideal"))[0]
         self.assertIsNotNone(offline.t_bar, "the offline study does not settle")
@@ -67,7 +73,7 @@ class FormationTest(unittest.TestCase):
         rospy.Subscriber("/clock", Clock, on_clock, queue_size=50)
         deadline = time.monotonic() + float(rospy.get_param("~wall_timeout", 150.0))
         while time.monotonic() < deadline and not rospy.is_shutdown():
-            done_hold = state["held"] >= hold
+            done_hold = state["held"] >= hold or not formation
             done_span = not sim_span or state["span_wall"] is not None
             if done_hold and done_span:
                 break
@@ -77,12 +83,15 @@ class FormationTest(unittest.TestCase):
                       offline.t_bar, state["min_d12"], state["collision"], state["n"],
                       state["span_wall"], sim_span)
         self.assertGreater(state["n"], 0, "no /formation/error received")
-        self.assertGreaterEqual(state["held"], hold, "formation not held for {} s".format(hold))
-        self.assertFalse(state["collision"], "G1 and G2 collided")
-        self.assertGreater(state["min_d12"], 0.26)
-        self.assertLessEqual(abs(state["t_bar"] - offline.t_bar), tolerance * offline.t_bar,
-                             "live t_bar {:.2f} s vs offline {:.2f} s".format(state["t_bar"],
-                                                                             offline.t_bar))
+        if formation:
+            self.assertGreaterEqual(state["held"], hold,
+                                    "formation not held for {} s".format(hold))
+            self.assertFalse(state["collision"], "G1 and G2 collided")
+            self.assertGreater(state["min_d12"], 0.26)
+            self.assertLessEqual(abs(state["t_bar"] - offline.t_bar),
+                                 tolerance * offline.t_bar,
+                                 "live t_bar {:.2f} s vs offline {:.2f} s".format(
+                                     state["t_bar"], offline.t_bar))
         for body in list(poses):
             seen = poses[body]
             self.assertIsNotNone(seen, "no {} pose received".format(body))
