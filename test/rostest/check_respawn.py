@@ -53,20 +53,25 @@ class RespawnTest(unittest.TestCase):
         self.assertIsNotNone(pid, "no pid for {}".format(node))
         os.kill(pid, signal.SIGKILL)
         killed = rospy.get_time()
-        # the respawned node commands again (what arrives within 0.05 s was in flight)
-        after = killed + 0.05
-        resumed = log.wait_for(lambda f: f.commands(robot, after, math.inf), 60.0)
-        self.assertTrue(resumed, "{} was not respawned".format(node))
-        # the respawned node's pid, once the master lists its new URI
-        deadline = time.monotonic() + 30.0
+        # the respawned node: the master lists a new pid (a poll with a deadline)
+        deadline = time.monotonic() + 60.0
         new_pid = node_pid(node)
         while new_pid in (None, pid) and time.monotonic() < deadline:
             time.sleep(0.05)   # a poll of the master with a deadline, not a wait for time
             new_pid = node_pid(node)
+        self.assertNotIn(new_pid, (None, pid), "{} was not respawned".format(node))
+        seen_new = rospy.get_time()
+        # ... and commands: a command received after the new process was seen is its own
+        resumed = log.wait_for(lambda f: f.commands(robot, seen_new, math.inf), 60.0)
+        self.assertTrue(resumed, "the respawned {} never commanded".format(node))
         ok = log.wait_for(lambda f: f.held_after(killed + 1.0, hold) is not None, 60.0)
         with log.lock:
-            first_new = log.commands(robot, after, math.inf)[0][0]
-            last_old = max(t for t, _, _ in log.commands(robot, 0.0, after))
+            upto = log.commands(robot, seen_new, math.inf)[0][0]
+            times = [t for t, _, _ in log.commands(robot, killed - 1.0, upto + 1e-9)]
+            # the controller's absence: the longest silence in the robot's commands from
+            # before the kill to the new process's first command, whenever the commands
+            # the old one had sent before it died were delivered
+            last_old, first_new = max(zip(times, times[1:]), key=lambda p: p[1] - p[0])
             gap = first_new - last_old
             still = log.still_since(robot, last_old, first_new)
             d12 = log.min_distance("g1", "g2")[0]
@@ -76,7 +81,6 @@ class RespawnTest(unittest.TestCase):
                       "without a controller), min d12 %.3f m, formation held at %s", node, pid,
                       new_pid, killed, last_old, robot, still, first_new, first_new - last_old,
                       d12, held)
-        self.assertNotEqual(new_pid, pid, "the node was not restarted")
         # the robot's stop can only be seen if the node was away longer than the watchdog:
         # the launch's respawn_delay (1 s) makes sure it was, whatever the machine's speed
         self.assertGreater(gap, watchdog + 0.15, "respawned too fast to see the stop")
