@@ -10,8 +10,11 @@
   ~stop_at > 0, /formation/stop at that many seconds after the start brings every robot
   to rest within one watchdog period and the drone to a hover, and /formation/start
   resumes the run, which reaches the formation again. With ~onset > 0, each robot's pose
-  starts moving (by more than MOVED) within ~onset s of the start: the robots' commands
-  reached them from the start on (the bridge's links were up).
+  starts moving (by more than MOVED) within ~onset s of its controller's first non-zero
+  command: the commands reached the robots from the start on (the bridge's links were
+  up). Measured from the command, not from the start time, so that a start message that
+  reached the controllers late on a busy machine (the clock runs on meanwhile) is not
+  taken for a link that was down.
 * no_barrier (the launch's start_barrier:=false): a robot moves before the late
   controller's first command (the barrier is what prevents it), and the collision guard
   still keeps G1 and G2 apart over the next ~watch seconds.
@@ -41,20 +44,24 @@ MOVED = 0.005      # m: more than the mocap noise (2e-4 m) ever shows on a robot
 DRONE_HOLD = 0.03
 
 
+def _drift_before(log, body, t):
+    """How far (m) the body's pose got from its first pose before ``t`` (0 with no pose)."""
+    poses = [(x, y) for s, x, y in log.poses[body] if s < t]
+    if not poses:
+        return 0.0
+    x0, y0 = poses[0]
+    return max(math.hypot(x - x0, y - y0) for x, y in poses)
+
+
 def _moved_before(log, body, t):
     """True when the body's pose moved by more than MOVED (DRONE_HOLD for the drone)
     before ``t``."""
-    limit = DRONE_HOLD if body == "drone" else MOVED
-    poses = [(s, x, y) for s, x, y in log.poses[body] if s < t]
-    if not poses:
-        return False
-    x0, y0 = poses[0][1], poses[0][2]
-    return any(math.hypot(x - x0, y - y0) > limit for _, x, y in poses)
+    return _drift_before(log, body, t) > (DRONE_HOLD if body == "drone" else MOVED)
 
 
 def _motion_onset(log, body, start):
     """The stamp of the body's first pose after ``start`` more than MOVED from where it
-    stood at the start; None if it has not moved yet."""
+    stood at ``start``; None if it has not moved yet."""
     before = [(x, y) for s, x, y in log.poses[body] if s <= start]
     if not before:
         return None
@@ -117,8 +124,10 @@ class StartTest(unittest.TestCase):
         with log.lock:
             firsts = {b: _first_nonzero(log, b) for b in ("drone", "g1", "g2")}
             moved = [b for b in ("drone", "g1", "g2") if _moved_before(log, b, start)]
+            drift = {b: round(_drift_before(log, b, start), 4) for b in ("drone", "g1", "g2")}
         rospy.loginfo("check_start: start at %.3f s; first non-zero commands %s; moved before "
-                      "the start: %s", start, firsts, moved)
+                      "the start: %s (drift %s m; limits %s m, drone %s m)", start, firsts,
+                      moved, drift, MOVED, DRONE_HOLD)
         for body in ("g1", "g2"):
             # the step's own time (ControlStep), not when this node heard of it
             self.assertGreaterEqual(firsts[body], start, "{} commanded at {:.3f} s, before "
@@ -136,17 +145,22 @@ class StartTest(unittest.TestCase):
                       skew, DT)
         self.assertLess(skew, 25 * DT)
         if onset > 0:
-            # a robot at 0.5 m/s moves MOVED in 10 ms: a bound of several control periods
-            # tells a robot reached from the start from one whose link came up later
-            log.wait_for(lambda lg: rospy.get_time() >= start + onset + 2.0, wall_timeout)
+            # A robot at 0.5 m/s moves MOVED in 10 ms, one or two control periods after its
+            # first command reaches it. A robot whose link was down at the start moves only
+            # when the link comes up: seconds later (the launch delays the bridge by
+            # seconds of wall time). The bound lies between the two.
+            latest = max(firsts["g1"], firsts["g2"])
+            log.wait_for(lambda lg: rospy.get_time() >= latest + onset + 2.0, wall_timeout)
             with log.lock:
-                onsets = {b: _motion_onset(log, b, start) for b in ("g1", "g2")}
-            rospy.loginfo("check_start: robots moving from %s (start %.3f s)", onsets, start)
+                onsets = {b: _motion_onset(log, b, firsts[b]) for b in ("g1", "g2")}
+            rospy.loginfo("check_start: robots moving from %s (start %.3f s; first commands "
+                          "%s)", onsets, start, {b: firsts[b] for b in ("g1", "g2")})
             for body, when in onsets.items():
                 self.assertIsNotNone(when, "{} never moved after the start".format(body))
-                self.assertLessEqual(when - start, onset, "{} started moving {:.3f} s after "
-                                     "the start: its commands did not reach it".format(
-                                         body, when - start))
+                self.assertLessEqual(when - firsts[body], onset,
+                                     "{} started moving {:.3f} s after its first command: "
+                                     "its commands did not reach it".format(
+                                         body, when - firsts[body]))
         if stop_at > 0:
             self._stop_and_resume(log, start + stop_at, watchdog, hold, wall_timeout)
         self.assertTrue(log.wait_for(lambda lg: lg.held_after(start, hold) is not None,
