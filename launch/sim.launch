@@ -38,6 +38,8 @@
   <arg name="delay_drone" default="0" doc="seconds by which the drone controller's process start is delayed (tests)"/>
   <arg name="delay_g1" default="0" doc="seconds by which G1's controller's process start is delayed (tests)"/>
   <arg name="delay_g2" default="0" doc="seconds by which G2's controller's process start is delayed (tests)"/>
+  <arg name="gate_g1" default="" doc="a ROS parameter that G1's controller's process waits to be true before it starts (tests: the checker releases it)"/>
+  <arg name="gate_g2" default="" doc="the same for G2's controller (tests)"/>
   <arg name="delay_bridge" default="0" doc="seconds by which the tcp_bridge's process start is delayed (tests)"/>
   <arg name="wait_for_links" default="true" doc="the start also waits for the bridge's link to every agent's robot; false: controllers only (tests)"/>
   <arg name="stub" default="true" doc="false: no stub node (a bench runs its own on the same ports, e.g. bench/bench_latency.py)"/>
@@ -90,7 +92,7 @@
     </node>
     <node name="g1_controller" pkg="airground_formation" type="ground_controller"
           respawn="$(arg respawn)" respawn_delay="$(arg respawn_delay)"
-          launch-prefix="bash -c 'sleep $(arg delay_g1); $0 $@'">
+          launch-prefix="bash -c 'sleep $(arg delay_g1); [ -z &quot;$(arg gate_g1)&quot; ] || $(find airground_formation)/test/rostest/wait_for_release.py $(arg gate_g1) || exit 1; exec $0 $@'">
       <param name="role" value="g1"/>
       <param name="scenario" value="$(arg scenario)"/>
       <param name="trigger" value="$(arg trigger)"/>
@@ -102,7 +104,7 @@
     </node>
     <node name="g2_controller" pkg="airground_formation" type="ground_controller"
           respawn="$(arg respawn)" respawn_delay="$(arg respawn_delay)"
-          launch-prefix="bash -c 'sleep $(arg delay_g2); $0 $@'">
+          launch-prefix="bash -c 'sleep $(arg delay_g2); [ -z &quot;$(arg gate_g2)&quot; ] || $(find airground_formation)/test/rostest/wait_for_release.py $(arg gate_g2) || exit 1; exec $0 $@'">
       <param name="role" value="g2"/>
       <param name="scenario" value="$(arg scenario)"/>
       <param name="trigger" value="$(arg trigger)"/>

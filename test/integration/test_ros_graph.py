@@ -19,7 +19,7 @@ ROSTESTS = ("formation_triangle_top.test", "formation_line_segment.test",
             "jammer_script.test", "fault_dropout_drone.test", "fault_dropout_g1.test",
             "fault_bad_poses.test", "fault_link_loss.test", "fault_respawn.test",
             "start_skew_estop.test", "start_no_barrier.test", "start_bridge_late.test",
-            "fault_mocap_pause.test",
+            "fault_mocap_pause.test", "supervisor_resubscribe.test",
             "jetbot_ros_backend.test")
 
 

@@ -15,8 +15,10 @@
   up). Measured from the command, not from the start time, so that a start message that
   reached the controllers late on a busy machine (the clock runs on meanwhile) is not
   taken for a link that was down.
-* no_barrier (the launch's start_barrier:=false): a robot moves before the late
-  controller's first command (the barrier is what prevents it), and the collision guard
+* no_barrier (the launch's start_barrier:=false, the late controller gated by the
+  launch's gate_<late> on the parameter ~release): the other robot moves while the late
+  controller's process has not started (the barrier is what prevents it); this node
+  releases it ~lead s of simulated time after that motion began, and the collision guard
   still keeps G1 and G2 apart over the next ~watch seconds.
 
 Times are the stub's simulated time (/clock); pose stamps are the stub's.
@@ -70,6 +72,16 @@ def _motion_onset(log, body, start):
                  if s > start and math.hypot(x - x0, y - y0) > MOVED), None)
 
 
+def _first_move(log, body):
+    """The stamp of the body's first pose more than MOVED from its first pose; None if it
+    has not moved."""
+    poses = log.poses[body]
+    if not poses:
+        return None
+    _, x0, y0 = poses[0]
+    return next((s for s, x, y in poses if math.hypot(x - x0, y - y0) > MOVED), None)
+
+
 def _first_nonzero(log, body, after=-math.inf):
     return next((t for t, a, b in log.cmds[body] if t >= after and (a != 0.0 or b != 0.0)), None)
 
@@ -90,16 +102,36 @@ class StartTest(unittest.TestCase):
                          lambda m: states.append((m.state, m.start_time.to_sec(),
                                                   m.resume_time.to_sec())), queue_size=20)
         if expect == "no_barrier":
+            # The late controller's process waits for ~release (sim.launch's gate_<late>):
+            # the other robot must move while it is absent, which only the barrier
+            # prevents; the late one is then released ~lead s of simulated time later,
+            # whatever the machine's speed.
+            release = rospy.get_param("~release")
+            lead = float(rospy.get_param("~lead", 2.0))
+            others = [b for b in ("g1", "g2") if b != late]
+            got = log.wait_for(lambda lg: any(_first_move(lg, b) is not None
+                                              for b in others), wall_timeout)
+            with log.lock:
+                onsets = {b: _first_move(log, b) for b in others}
+                absent = _first_nonzero(log, late) is None and not log.cmds[late]
+            rospy.loginfo("check_start no_barrier: %s's controller held back; moving from %s",
+                          late, onsets)
+            self.assertTrue(got, "without the barrier no robot moved while {}'s controller "
+                                 "was absent".format(late))
+            self.assertTrue(absent, "{} commanded before it was released".format(late))
+            moving = min(t for t in onsets.values() if t is not None)
+            log.wait_for(lambda lg: rospy.get_time() >= moving + lead, wall_timeout)
+            rospy.set_param(release, True)
+            rospy.loginfo("check_start no_barrier: released %s at %.2f s", late,
+                          rospy.get_time())
             got = log.wait_for(lambda lg: _first_nonzero(lg, late) is not None, wall_timeout)
             self.assertTrue(got, "the late controller never commanded")
             with log.lock:
                 late_first = _first_nonzero(log, late)
-                early = [b for b in ("g1", "g2") if b != late
-                         and _moved_before(log, b, late_first - 0.1)]
+                early = [b for b in others if _moved_before(log, b, late_first - 0.1)]
             rospy.loginfo("check_start no_barrier: %s first commanded at %.2f s; moved before: "
                           "%s", late, late_first, early)
-            self.assertTrue(early, "without the barrier no robot moved before {}'s controller "
-                                   "was up: the test cannot show the barrier".format(late))
+            self.assertTrue(early, "no robot moved before {}'s first command".format(late))
             # The collision guard (on by default) keeps them apart all the same, over the
             # next ~watch s. (Whether the formation is then reached is not asserted: from
             # such a start the guard may hold both robots at their limit, a deadlock that

@@ -2,11 +2,14 @@
 
 Collects each controller's readiness (``/formation/ready/<agent>``), with
 ``~wait_for_links`` (default true) the bridge's link to each agent's robot
-(``/bridge/<agent>/status``, LinkStatus: connected), and with ``~recorder`` set, waits until that node has subscribed to every topic of
-``~record_topics`` and is connected to each topic's publishers; publishes the run's state, latched, on ``/formation/state``
-(FormationState). ``~auto_start`` starts as soon as all are ready; otherwise the
-operator starts with ``/formation/start`` (std_srvs/Trigger), refused with the reason
-while something is not ready. ``/formation/stop`` (Trigger) is the emergency stop.
+(``/bridge/<agent>/status``, LinkStatus: connected; each of these subscriptions is made
+again should rospy lose its connection to a publisher the master lists), and with
+``~recorder`` set, waits until that node has subscribed to every topic of
+``~record_topics`` and is connected to each topic's publishers; publishes the run's
+state, latched, on ``/formation/state`` (FormationState). ``~auto_start`` starts as soon
+as all are ready; otherwise the operator starts with ``/formation/start``
+(std_srvs/Trigger), refused with the reason while something is not ready.
+``/formation/stop`` (Trigger) is the emergency stop.
 """
 
 import threading
@@ -19,6 +22,7 @@ from std_srvs.srv import Trigger, TriggerResponse
 
 from airground_formation.msg import FormationState, LinkStatus
 from airground_formation.ros import params
+from airground_formation.ros.subscriptions import WatchedSubscriber, watch_subscriptions
 from airground_formation.station.start import AGENTS, RunState, StartSupervisor
 
 
@@ -99,11 +103,14 @@ def main() -> None:
                 core.link_status(agent, msg.connected, rospy.get_time())
         return callback
 
+    # every input the start waits for, subscribed again should rospy lose a connection
+    inputs = []
     for agent in agents:
-        rospy.Subscriber("/formation/ready/" + agent, Bool, reported(agent), queue_size=10)
+        inputs.append(WatchedSubscriber("/formation/ready/" + agent, Bool, reported(agent)))
         if core.wait_for_links:
-            rospy.Subscriber("/bridge/{}/status".format(agent), LinkStatus, linked(agent),
-                             queue_size=10)
+            inputs.append(WatchedSubscriber("/bridge/{}/status".format(agent), LinkStatus,
+                                            linked(agent)))
+    watch_subscriptions(inputs)
 
     def on_start(_req):
         with lock:

@@ -1,0 +1,46 @@
+"""When a subscription that lost its publishers should subscribe again.
+
+rospy connects a subscriber to a publisher when the master tells it of the publisher
+(publisherUpdate) or when it registers and the master lists the publisher. One failed
+attempt is not retried: a publisher that registers in the instant the subscriber does,
+or that refuses or drops the first connection on a busy machine, leaves the subscriber
+unconnected for good while the master lists both. A fresh-clone CI run saw it: the
+supervisor never heard ``/bridge/drone/status`` and held the start for 160 s with the
+link up. :class:`ConnectionWatch` decides, from the counts alone, when the adapter
+should unregister and subscribe again (which makes rospy ask the master and connect to
+every publisher it lists). It knows nothing of ROS; the clock is the caller's.
+"""
+
+import math
+
+#: s of wall time a subscription may have fewer connections than the master lists
+#: publishers before it subscribes again: a connection takes milliseconds on one machine,
+#: a second or so on a busy one.
+DEFAULT_GRACE = 2.0
+
+
+class ConnectionWatch:
+    """One subscription: how many publishers it is connected to, how many the master lists."""
+
+    def __init__(self, grace: float = DEFAULT_GRACE) -> None:
+        if not (math.isfinite(grace) and grace > 0):
+            raise ValueError("grace must be a positive number of seconds, got {!r}".format(grace))
+        self.grace = grace
+        self.resubscribed = 0     # how many times check() said to subscribe again
+        self._short_since = None  # when connections first fell short of the publishers
+
+    def check(self, now: float, connections: int, publishers: int) -> bool:
+        """True when the subscription should be made again: it has had fewer connections
+        than the master lists publishers (not counting the node itself) for ``grace`` s.
+        Counting restarts after a True."""
+        if connections >= publishers:
+            self._short_since = None
+            return False
+        if self._short_since is None:
+            self._short_since = now
+            return False
+        if now - self._short_since < self.grace:
+            return False
+        self._short_since = None
+        self.resubscribed += 1
+        return True
