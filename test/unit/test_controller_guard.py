@@ -99,3 +99,29 @@ def test_bad_guard_settings_are_refused():
     with pytest.raises(ValueError, match="cone_radius"):
         GuardSettings(cone_radius=float("nan"))
     assert np.isfinite(GuardSettings().gain)
+
+
+@pytest.mark.parametrize("role", ["g1", "g2"])
+def test_a_guarded_robot_is_not_ready_before_it_has_seen_the_other_robot(role):
+    """The guard drops the entry of a robot it has never seen (no distance kept to it), so
+    the robot must not report ready to the start until that robot's pose is fresh."""
+    target = load_scenario("line_segment").target
+    guarded = GroundControllerCore(role, GAINS, target, LIMITS, PoseLimits(),
+                                   guard_settings=GuardSettings())
+    plain = GroundControllerCore(role, GAINS, target, LIMITS, PoseLimits())
+    for core in (guarded, plain):
+        assert not core.inputs_ready(0.0)         # nothing seen yet
+        _feed(core.own, 0.0, 0.0, 0.0, 0.3)
+        _feed(core.reference, 0.0, 1.0, 1.0, 0.0)
+    assert plain.inputs_ready(0.0)
+    # (for G2 the other robot is its reference, G1, but the guard tracks it apart, with
+    # its velocity: the node feeds both trackers)
+    assert not guarded.inputs_ready(0.0)
+    _feed(guarded.other, 0.0, -1.5, 0.0, 0.0)
+    assert guarded.inputs_ready(0.0)
+    # a stale other robot: not ready again (the guard would keep the old pose's distance)
+    stale = PoseLimits().for_body("g2").stale_timeout
+    _feed(guarded.own, 1.0, 0.0, 0.0, 0.3)
+    _feed(guarded.reference, 1.0, 1.0, 1.0, 0.0)
+    assert 1.0 > stale
+    assert not guarded.inputs_ready(1.0)

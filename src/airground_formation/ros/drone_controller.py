@@ -23,6 +23,7 @@ from geometry_msgs.msg import PoseStamped
 
 from airground_formation.msg import AttitudeCommand
 from airground_formation.ros import params
+from airground_formation.ros.subscriptions import WatchedSubscriber, watch_subscriptions
 from airground_formation.station.controllers import GatedDroneController
 
 
@@ -56,7 +57,8 @@ def main() -> None:
         if go:
             step("pose")
 
-    gate = params.start_gate(lock, lambda _gate: ctl.state_changed())
+    watched = []   # subscribed again should rospy lose a connection (watch_subscriptions)
+    gate = params.start_gate(lock, lambda _gate: ctl.state_changed(), watched=watched)
     ready = params.readiness_reporter("drone")
 
     def step(trigger):
@@ -88,8 +90,9 @@ def main() -> None:
             step(trigger)
 
     # the pose last: a pose-triggered step may come at once
-    rospy.Subscriber(params.param("pose_topic", params.POSE_TOPIC.format("drone")), PoseStamped,
-                     params.tracker_callback(ctl.drone, lock) if schedule.trigger == "timer"
-                     else on_pose, queue_size=10)
+    watched.append(WatchedSubscriber(
+        params.param("pose_topic", params.POSE_TOPIC.format("drone")), PoseStamped,
+        params.tracker_callback(ctl.drone, lock) if schedule.trigger == "timer" else on_pose))
+    watch_subscriptions(watched)
     params.timer(gains.model.dt, tick)
     rospy.spin()

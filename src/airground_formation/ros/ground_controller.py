@@ -17,6 +17,7 @@ from std_msgs.msg import Bool
 from airground_formation.core.control import GroundLimits
 from airground_formation.msg import ObstacleArray
 from airground_formation.ros import params
+from airground_formation.ros.subscriptions import WatchedSubscriber, watch_subscriptions
 from airground_formation.station.controllers import GroundControllerCore, GuardSettings
 
 
@@ -73,14 +74,16 @@ def main() -> None:
                 step("pose")
         return on_pose
 
+    # every input, subscribed again should rospy lose a connection (watch_subscriptions)
+    watched = []
     guard_pub = None
     if settings is not None:   # the guard keeps the other robot's centre at its limit
         # True at each tick where the guard changed the command (bags: analyze's
         # guard_active_s)
         guard_pub = rospy.Publisher("/{}/guard".format(role), Bool, queue_size=10)
         other = "g2" if role == "g1" else "g1"
-        rospy.Subscriber(params.POSE_TOPIC.format(other), PoseStamped,
-                         params.tracker_callback(core.other, lock), queue_size=10)
+        watched.append(WatchedSubscriber(params.POSE_TOPIC.format(other), PoseStamped,
+                                         params.tracker_callback(core.other, lock)))
 
     def on_obstacles(msg):
         # static cones come from the scenario itself, so a late obstacles node cannot hide them
@@ -94,17 +97,17 @@ def main() -> None:
         with lock:
             core.halted = core.halted or msg.data
 
-    rospy.Subscriber("/obstacles", ObstacleArray, on_obstacles, queue_size=1)
-    rospy.Subscriber("/formation/halt", Bool, on_halt, queue_size=1)
+    watched.append(WatchedSubscriber("/obstacles", ObstacleArray, on_obstacles, queue_size=1))
+    watched.append(WatchedSubscriber("/formation/halt", Bool, on_halt, queue_size=1))
 
-    gate = params.start_gate(lock)
+    gate = params.start_gate(lock, watched=watched)
     ready = params.readiness_reporter(role)
 
     def step(trigger):
         now = rospy.get_time()
         wall = time.time()
         with lock:
-            fresh = not core.own.stale(now) and not core.reference.stale(now)
+            fresh = core.inputs_ready(now)
             # zero until the supervisor's start, and after an emergency stop
             t0, c0 = time.perf_counter(), time.thread_time()
             v, w, ok = core.step(now) if gate.running(now) else (0.0, 0.0, True)
@@ -133,9 +136,10 @@ def main() -> None:
             step(trigger)
 
     # the poses last: a pose-triggered step may come at once
-    rospy.Subscriber(params.POSE_TOPIC.format(role), PoseStamped, pose_callback(core.own),
-                     queue_size=1)
-    rospy.Subscriber(params.POSE_TOPIC.format(reference), PoseStamped,
-                     pose_callback(core.reference), queue_size=1)
+    watched.append(WatchedSubscriber(params.POSE_TOPIC.format(role), PoseStamped,
+                                     pose_callback(core.own), queue_size=1))
+    watched.append(WatchedSubscriber(params.POSE_TOPIC.format(reference), PoseStamped,
+                                     pose_callback(core.reference), queue_size=1))
+    watch_subscriptions(watched)
     params.timer(gains.model.dt, tick)
     rospy.spin()

@@ -12,6 +12,7 @@ from std_srvs.srv import Trigger
 
 from airground_formation.errors import ConfigError
 from airground_formation.msg import FormationState
+from airground_formation.ros.subscriptions import WatchedSubscriber
 from airground_formation.station import protocol
 from airground_formation.station.stamps import stamp_parts
 from airground_formation.station.start import StartGate
@@ -179,10 +180,11 @@ def fatal(what: str, exc) -> None:
 STATE_TOPIC = "/formation/state"
 
 
-def start_gate(lock, on_change=None):
+def start_gate(lock, on_change=None, watched=None):
     """A StartGate fed by the supervisor's latched /formation/state (~start_barrier false:
     always open, for tests that show the graph without the barrier). ``on_change(gate)``
-    is called, under ``lock``, when the state changes."""
+    is called, under ``lock``, when the state changes. ``watched``: a list the
+    subscription is appended to (a WatchedSubscriber, for watch_subscriptions)."""
     gate = StartGate(enabled=bool(param("start_barrier", rospy.get_param("/start_barrier", True))))
 
     def callback(msg):
@@ -191,7 +193,9 @@ def start_gate(lock, on_change=None):
             gate.update(msg.state, msg.start_time.to_sec(), msg.resume_time.to_sec())
             if on_change is not None and (gate.state, gate.resume_time) != before:
                 on_change(gate)
-    rospy.Subscriber(STATE_TOPIC, FormationState, callback, queue_size=10)
+    sub = WatchedSubscriber(STATE_TOPIC, FormationState, callback, queue_size=10)
+    if watched is not None:
+        watched.append(sub)
     return gate
 
 

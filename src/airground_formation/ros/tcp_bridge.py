@@ -9,6 +9,7 @@ from std_msgs.msg import Empty
 from airground_formation.errors import ConfigError
 from airground_formation.msg import AttitudeCommand, LinkStatus
 from airground_formation.ros import params
+from airground_formation.ros.subscriptions import WatchedSubscriber, watch_subscriptions
 from airground_formation.station import protocol
 from airground_formation.station.links import RobotLink
 from airground_formation.validation import peer_address
@@ -53,7 +54,9 @@ def main() -> None:
 
     # The stop is the bridge's own: it holds every robot at zero whatever the controllers
     # (dead or alive) send, until the supervisor starts the run again.
-    gate = params.start_gate(threading.Lock(), on_state)
+    # the stop and the commands, subscribed again should rospy lose a connection
+    watched = []
+    gate = params.start_gate(threading.Lock(), on_state, watched=watched)
 
     def send_stops():
         for body in bodies:
@@ -80,13 +83,16 @@ def main() -> None:
             def on_attitude(msg):
                 with locks["drone"]:
                     links["drone"].send_attitude(rospy.get_time(), msg.roll, msg.pitch)
-            rospy.Subscriber("/drone/cmd_attitude", AttitudeCommand, on_attitude, queue_size=1)
+            watched.append(WatchedSubscriber("/drone/cmd_attitude", AttitudeCommand,
+                                             on_attitude, queue_size=1))
             for topic, mode in (("takeoff", protocol.DroneMode.TAKE_OFF),
                                 ("land", protocol.DroneMode.LAND),
                                 ("emergency", protocol.DroneMode.EMERGENCY)):
                 rospy.Subscriber("/drone/" + topic, Empty, mode_callback(mode), queue_size=1)
         else:
-            rospy.Subscriber("/{}/cmd_vel".format(body), Twist, twist_callback(body), queue_size=1)
+            watched.append(WatchedSubscriber("/{}/cmd_vel".format(body), Twist,
+                                             twist_callback(body), queue_size=1))
+    watch_subscriptions(watched)
     status_pubs = {b: rospy.Publisher("/bridge/{}/status".format(b), LinkStatus, queue_size=1)
                    for b in bodies}
     was_connected = {b: False for b in bodies}

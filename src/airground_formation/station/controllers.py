@@ -265,6 +265,14 @@ class GroundControllerCore:
             else np.zeros((0, 2))
         return np.vstack([self.static_obstacles, dyn])
 
+    def inputs_ready(self, now: float) -> bool:
+        """What this robot reports to the start (the supervisor's readiness): its own and
+        its reference pose fresh and, with the guard, the other robot's pose fresh too. A
+        guard that has never seen the other robot keeps no distance to it (its entry is
+        dropped), so the run must not start before it has."""
+        fresh = not self.own.stale(now) and not self.reference.stale(now)
+        return fresh and (self.guard is None or not self.other.stale(now))
+
     def step(self, now: float) -> Tuple[float, float, bool]:
         """(v, omega, ok): zero and ok=False when its own or the reference pose is stale,
         or when halted."""

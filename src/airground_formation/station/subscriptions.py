@@ -17,24 +17,38 @@ import math
 #: publishers before it subscribes again: a connection takes milliseconds on one machine,
 #: a second or so on a busy one.
 DEFAULT_GRACE = 2.0
+#: s: the longest wait between two attempts when subscribing again does not connect (a
+#: publisher that died without unregistering stays listed by the master).
+MAX_GRACE = 32.0
 
 
 class ConnectionWatch:
     """One subscription: how many publishers it is connected to, how many the master lists."""
 
-    def __init__(self, grace: float = DEFAULT_GRACE) -> None:
+    def __init__(self, grace: float = DEFAULT_GRACE, max_grace: float = MAX_GRACE) -> None:
         if not (math.isfinite(grace) and grace > 0):
             raise ValueError("grace must be a positive number of seconds, got {!r}".format(grace))
-        self.grace = grace
+        if not (math.isfinite(max_grace) and max_grace >= grace):
+            raise ValueError("max_grace must be a number of seconds >= grace, got {!r}".format(
+                max_grace))
+        self.base_grace = grace
+        self.max_grace = max_grace
+        self.grace = grace        # the wait now: doubled after each attempt that did not help
         self.resubscribed = 0     # how many times check() said to subscribe again
         self._short_since = None  # when connections first fell short of the publishers
+
+    def reset(self) -> None:
+        """The subscription was made again: it gets a new grace to connect."""
+        self._short_since = None
 
     def check(self, now: float, connections: int, publishers: int) -> bool:
         """True when the subscription should be made again: it has had fewer connections
         than the master lists publishers (not counting the node itself) for ``grace`` s.
-        Counting restarts after a True."""
+        Counting restarts after a True, with ``grace`` doubled (up to ``max_grace``) until
+        the subscription is connected again."""
         if connections >= publishers:
             self._short_since = None
+            self.grace = self.base_grace
             return False
         if self._short_since is None:
             self._short_since = now
@@ -43,4 +57,5 @@ class ConnectionWatch:
             return False
         self._short_since = None
         self.resubscribed += 1
+        self.grace = min(2.0 * self.grace, self.max_grace)
         return True
