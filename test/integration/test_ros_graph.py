@@ -3,6 +3,7 @@ whole suite) and a recorded run read back from its bag."""
 
 import glob
 import os
+import re
 import subprocess
 import xml.etree.ElementTree as ET
 
@@ -81,6 +82,10 @@ def test_every_rostest_is_listed(root):
     files = {os.path.basename(p) for p in glob.glob(os.path.join(root, "test", "rostest",
                                                                  "*.test"))}
     assert files == set(ROSTESTS), files ^ set(ROSTESTS)
+    # and catkin run_tests runs each of them too
+    with open(os.path.join(root, "CMakeLists.txt"), encoding="utf-8") as handle:
+        cmake = set(re.findall(r"add_rostest\(test/rostest/([^)\s]+)\)", handle.read()))
+    assert cmake == files, cmake ^ files
 
 
 def test_rostests_use_ports_of_their_own(root):

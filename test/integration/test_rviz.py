@@ -401,6 +401,25 @@ def crop_panel(png, facts, out):
 
 RVIZ_DIED = re.compile(r"\[rviz-\d+\] process has died \[pid \d+, exit code (-?\d+)")
 ATTEMPTS = 3
+#: rviz's exit code when it died of a segmentation fault (roslaunch: -11; a shell: 139)
+SEGFAULT = (-11, 139)
+
+
+def retrying_rviz_starts(start):
+    """``start(attempt)`` until it returns something other than None (None: rviz died of a
+    segmentation fault while it started), at most ATTEMPTS times; each crash is said."""
+    crashes = []
+    for attempt in range(1, ATTEMPTS + 1):
+        result = start(attempt)
+        if result is not None:
+            if crashes:
+                print("rviz died while starting in {} of {} starts; the last start went "
+                      "through".format(len(crashes), attempt))
+            return result
+        crashes.append(attempt)
+        print("rviz died while starting (attempt {} of {}): trying again".format(attempt,
+                                                                                ATTEMPTS))
+    pytest.fail("rviz died while starting in each of {} attempts".format(ATTEMPTS))
 
 
 def run_probe(args, env, launch_log, timeout):
@@ -430,18 +449,8 @@ def show_replay(ros_env, sim_bag, tmp_path, config_path=RVIZ_CONFIG, config=None
     about 20 starts here, before it had drawn anything): such a start is tried again, at
     most ATTEMPTS times, and said; any other failure fails at once."""
     need_tools()
-    crashes = []
-    for attempt in range(1, ATTEMPTS + 1):
-        result = show_replay_once(ros_env, sim_bag, tmp_path / "attempt{}".format(attempt),
-                                  config_path, config, done)
-        if result is not None:
-            if crashes:
-                print("rviz died while starting in {} of {} starts (exit codes {}); the last "
-                      "start went through".format(len(crashes), attempt, crashes))
-            return result
-        crashes.append(attempt)
-        print("rviz died while starting (attempt {} of {}): trying again".format(attempt, ATTEMPTS))
-    pytest.fail("rviz died while starting in each of {} attempts".format(ATTEMPTS))
+    return retrying_rviz_starts(lambda attempt: show_replay_once(
+        ros_env, sim_bag, tmp_path / "attempt{}".format(attempt), config_path, config, done))
 
 
 def show_replay_once(ros_env, sim_bag, tmp_path, config_path, config, done):
@@ -457,7 +466,7 @@ def show_replay_once(ros_env, sim_bag, tmp_path, config_path, config, done):
         started = time.time()
         with launched(REPLAY, args, env, port, log):
             rc, text, died = run_probe(["fleet", str(out), "300", "1.0"] + shown, env, log, 400)
-            if died is not None and rc != 0:
+            if died in SEGFAULT and rc != 0:
                 print(tail(log, 5))
                 return None
             assert rc == 0, text + tail(log)
@@ -524,8 +533,27 @@ def run_live_rviz_check(ros_env, tmp_path, scenario="triangle_top", rate=3.0,
     the desired formation drawn, no error in rviz's Displays panel or log, and with
     ``require_ok`` a global status Ok (the relay's TF makes the fixed frame known).
     Not collected by pytest (it uses the stub's fixed ports by default); call it from a
-    test or from Python with the ``ros_env`` of test/integration/conftest.py."""
+    test or from Python with the ``ros_env`` of test/integration/conftest.py. rviz dying
+    of a segmentation fault while it starts (Mesa's llvmpipe, as in show_replay) is
+    tried again, at most ATTEMPTS times, and said; any other failure fails at once."""
     need_tools()
+    problems, facts, png, times, errors = retrying_rviz_starts(
+        lambda attempt: _live_rviz_once(ros_env, tmp_path / "attempt{}".format(attempt),
+                                        scenario, rate, command_port, mocap_port,
+                                        natnet_ports, require_ok))
+    print("live rviz: {} {}; screenshot {}".format(json.dumps(times), json.dumps(facts), png))
+    assert not problems, "\n".join(problems)
+    assert not errors, "rviz logged errors:\n" + "\n".join(errors)
+    if require_ok:
+        assert facts["status"] == "Ok", facts["status_pixels"]
+    return facts
+
+
+def _live_rviz_once(ros_env, tmp_path, scenario, rate, command_port, mocap_port,
+                    natnet_ports, require_ok):
+    """One start of run_live_rviz_check's graph: (problems, facts, png, times, errors), or
+    None when rviz died before the probe had seen the formation held."""
+    tmp_path.mkdir(parents=True, exist_ok=True)
     with xvfb() as disp:
         env, port = graph_env(ros_env, tmp_path, disp)
         out = tmp_path / "live.json"
@@ -537,6 +565,9 @@ def run_live_rviz_check(ros_env, tmp_path, scenario="triangle_top", rate=3.0,
         with launched(SIM, args, env, port, tmp_path / "sim.log"):
             rc, text, died = run_probe(["live", str(out), "180", "2.0"], env,
                                        tmp_path / "sim.log", 240)
+            if died in SEGFAULT and rc != 0:
+                print(tail(tmp_path / "sim.log", 5))
+                return None
             assert died is None, "rviz died (exit code {})\n{}".format(died, tail(tmp_path / "sim.log"))
             assert rc == 0, text + tail(tmp_path / "sim.log")
             seen = json.load(open(str(out)))
@@ -544,12 +575,7 @@ def run_live_rviz_check(ros_env, tmp_path, scenario="triangle_top", rate=3.0,
                                                            seen["markers"], 60.0, started,
                                                            want_ok=require_ok)
         errors = rviz_log_errors(env["ROS_HOME"])
-    print("live rviz: {} {}; screenshot {}".format(json.dumps(times), json.dumps(facts), png))
-    assert not problems, "\n".join(problems)
-    assert not errors, "rviz logged errors:\n" + "\n".join(errors)
-    if require_ok:
-        assert facts["status"] == "Ok", facts["status_pixels"]
-    return facts
+    return problems, facts, png, times, errors
 
 
 def run_live_tf_check(ros_env, tmp_path, scenario="triangle_top", command_port=7410,

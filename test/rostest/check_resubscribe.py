@@ -1,12 +1,12 @@
 #!/usr/bin/env python3
-"""rostest node: a readiness input whose first connection failed is subscribed again.
+"""rostest node: a readiness input whose first connection failed is connected again.
 
 This node publishes /formation/ready/drone (true) and /bridge/drone/status (connected)
 for a supervisor that waits for the drone alone. Its own XML-RPC server refuses the
 supervisor's first requestTopic for the link status (code 0), which rospy never retries:
 the supervisor is left subscribed, unconnected, while the master lists this publisher,
 as after the publisherUpdate race a CI run hit. The run must start all the same, after
-the supervisor has subscribed again, and the refusal must have happened (else the test
+the supervisor has connected again, and the refusal must have happened (else the test
 shows nothing).
 """
 
@@ -72,7 +72,7 @@ class ResubscribeTest(unittest.TestCase):
                       link.get_num_connections())
         self.assertEqual(len(refused), 1, "the supervisor's connection was never refused: "
                                           "the test shows nothing")
-        self.assertTrue(done.is_set(), "the supervisor never started: it did not subscribe "
+        self.assertTrue(done.is_set(), "the supervisor never started: it did not connect "
                                        "again to {} (last states {})".format(LINK_TOPIC,
                                                                            states[-3:]))
         self.assertGreaterEqual(link.get_num_connections(), 1)

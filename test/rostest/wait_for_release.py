@@ -25,7 +25,7 @@ def main(argv):
         try:
             code, _, value = master.getParam("/wait_for_release", name)
             failures = 0
-        except OSError:
+        except (OSError, xmlrpc.client.Error):  # no master yet, or one going away
             failures += 1
             if failures > 50:
                 sys.stderr.write("wait_for_release: no master at ROS_MASTER_URI\n")

@@ -11,7 +11,7 @@ def test_a_connected_subscription_is_never_made_again():
     watch = ConnectionWatch(grace=2.0)
     assert not any(watch.check(t, 1, 1) for t in range(100))
     assert not any(watch.check(t, 0, 0) for t in range(100, 200))  # no publisher listed
-    assert watch.resubscribed == 0
+    assert watch.attempts == 0
 
 
 def test_a_lost_connection_is_made_again_after_the_grace_and_only_then():
@@ -19,13 +19,13 @@ def test_a_lost_connection_is_made_again_after_the_grace_and_only_then():
     assert not watch.check(10.0, 0, 1)   # first seen short
     assert not watch.check(11.9, 0, 1)
     assert watch.check(12.0, 0, 1)
-    assert watch.resubscribed == 1
+    assert watch.attempts == 1
     # counting restarts: the new subscription gets its own grace to connect, twice as
     # long since the last attempt did not help (a publisher that died still listed)
     assert not watch.check(12.5, 0, 1)
     assert not watch.check(16.4, 0, 1)
     assert watch.check(16.5, 0, 1)
-    assert watch.resubscribed == 2
+    assert watch.attempts == 2
     assert watch.grace == 8.0
 
 
@@ -62,14 +62,6 @@ def test_a_connection_made_within_the_grace_resets_the_count():
 def test_a_bad_grace_is_refused_by_name(grace):
     with pytest.raises(ValueError, match="grace"):
         ConnectionWatch(grace=grace)
-
-
-def test_reset_gives_a_new_grace():
-    watch = ConnectionWatch(grace=2.0)
-    assert not watch.check(0.0, 0, 1)
-    watch.reset()
-    assert not watch.check(2.0, 0, 1)
-    assert watch.check(4.0, 0, 1)
 
 
 def test_a_max_grace_below_the_grace_is_refused():

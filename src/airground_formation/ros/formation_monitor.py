@@ -10,6 +10,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from airground_formation.msg import (FormationError, ObstacleArray, ObstacleDistances)
 from airground_formation.ros import params
+from airground_formation.ros.subscriptions import WatchedSubscriber, watch_subscriptions
 from airground_formation.station.monitor import FormationMonitorCore, obstacle_distances
 from airground_formation.study.figures import desired_points
 
@@ -72,11 +73,13 @@ def main() -> None:
                                 max_gap=params.number("max_gap", 0.5, positive=True),
                                 wait_for_start=not replay)
     lock = threading.Lock()
+    watched = []   # connected again should rospy lose a publisher (watch_subscriptions)
     for body in ("drone", "g1", "g2"):
         # every pose is a sample of t-bar (as in the bag): a queue for seconds of poses,
         # so that a busy moment delays the monitor's samples instead of dropping them
-        rospy.Subscriber(params.POSE_TOPIC.format(body), PoseStamped,
-                         params.tracker_callback(core.bodies[body], lock), queue_size=1000)
+        watched.append(WatchedSubscriber(params.POSE_TOPIC.format(body), PoseStamped,
+                                         params.tracker_callback(core.bodies[body], lock),
+                                         queue_size=1000))
     pub = rospy.Publisher("/formation/error", FormationError, queue_size=10)
     obstacles = {"msg": None}
     distance_pub = rospy.Publisher("/formation/obstacle_distances", ObstacleDistances,
@@ -85,7 +88,7 @@ def main() -> None:
     def on_obstacles(msg):
         obstacles["msg"] = msg
 
-    rospy.Subscriber("/obstacles", ObstacleArray, on_obstacles, queue_size=1)
+    watched.append(WatchedSubscriber("/obstacles", ObstacleArray, on_obstacles, queue_size=1))
 
     def publish_distances(sample, stamp):
         """From the same poses as the errors; a dynamic obstacle (the jammer) of an
@@ -114,7 +117,8 @@ def main() -> None:
         if gate.start_time is not None:
             core.engage(gate.start_time)   # t = 0 of t-bar: the supervisor's start time
 
-    params.start_gate(lock, on_state)
+    params.start_gate(lock, on_state, watched=watched)
+    watch_subscriptions(watched)
     markers = rospy.Publisher("/formation/markers", MarkerArray, queue_size=1, latch=True)
     hold_time = params.number("hold_time", 0.0, nonnegative=True)
     duration = params.number("duration", 0.0, nonnegative=True)

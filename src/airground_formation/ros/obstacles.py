@@ -7,6 +7,7 @@ from geometry_msgs.msg import Point, PoseStamped
 
 from airground_formation.msg import ObstacleArray
 from airground_formation.ros import params
+from airground_formation.ros.subscriptions import WatchedSubscriber, watch_subscriptions
 from airground_formation.station.tracking import TrackedBody
 from airground_formation.study.scenario import load_scenario
 
@@ -22,8 +23,10 @@ def main() -> None:
     jammer_radius = params.number("jammer_radius", 0.13, nonnegative=True)
     jammer = TrackedBody(params.pose_limits().for_body("jammer"))
     lock = threading.Lock()
-    rospy.Subscriber(params.param("jammer_topic", params.POSE_TOPIC.format("jammer")), PoseStamped,
-                     params.tracker_callback(jammer, lock), queue_size=1)
+    # the guard's jammer entry: connected again should rospy lose the publisher
+    watch_subscriptions([WatchedSubscriber(
+        params.param("jammer_topic", params.POSE_TOPIC.format("jammer")), PoseStamped,
+        params.tracker_callback(jammer, lock), queue_size=1)])
     pub = rospy.Publisher("/obstacles", ObstacleArray, queue_size=1)
 
     def tick(_event):

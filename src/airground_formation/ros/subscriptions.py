@@ -3,11 +3,16 @@
 The decision is :class:`airground_formation.station.subscriptions.ConnectionWatch`'s;
 this adapter counts the connections (``Subscriber.get_num_connections``) and the
 publishers the master lists (one ``getSystemState`` for all the node's watched
-subscriptions), and unregisters and subscribes again when told to.
+topics). When a topic is due it does what the master does when a publisher registers:
+it calls the node's own slave API, ``publisherUpdate(topic, uris)``, with the URIs of
+every publisher the master lists, and rospy connects to each one it is not connected to
+(``_connect_topic`` skips the connected ones). Nothing is torn down: connections that
+work keep their messages, latched or not.
 """
 
 import threading
 import time
+import xmlrpc.client
 
 import rosgraph
 import rospy
@@ -16,64 +21,66 @@ from airground_formation.station.subscriptions import DEFAULT_GRACE, ConnectionW
 
 
 class WatchedSubscriber:
-    """A rospy.Subscriber that :func:`watch_subscriptions` makes again when it stays
-    connected to fewer publishers than the master lists. rospy shares one connection per
-    topic among a process's subscribers, so every subscription of a watched topic in the
-    node must be a WatchedSubscriber in the same watch: they are made again together."""
+    """A rospy.Subscriber whose topic :func:`watch_subscriptions` watches."""
 
     def __init__(self, topic, msg_type, callback, queue_size=10, grace=DEFAULT_GRACE):
         self.topic = rospy.resolve_name(topic)
-        self._args = (msg_type, callback)
-        self._queue_size = queue_size
-        self.watch = ConnectionWatch(grace)
-        self.subscriber = None
-        self.subscribe()
+        self.grace = grace
+        self.subscriber = rospy.Subscriber(self.topic, msg_type, callback,
+                                           queue_size=queue_size)
 
-    def subscribe(self):
-        self.subscriber = rospy.Subscriber(self.topic, *self._args, queue_size=self._queue_size)
 
-    def due(self, now, publishers):
-        """Whether to subscribe again; ``publishers``: the node names the master lists as
-        publishing this topic. Returns (due, connections, listed)."""
-        listed = len(set(publishers) - {rospy.get_name()})
-        connections = self.subscriber.get_num_connections()
-        return self.watch.check(now, connections, listed), connections, listed
+def _connect_again(master, topic, nodes):
+    """Tell this node's rospy of the publishers ``nodes`` of ``topic`` (their URIs from
+    the master), as the master's publisherUpdate does. Returns the URIs."""
+    uris = []
+    for node in nodes:
+        try:
+            uris.append(master.lookupNode(node))
+        except Exception:  # unregistered meanwhile: nothing to connect to
+            continue
+    me = xmlrpc.client.ServerProxy(rospy.get_node_uri())
+    me.publisherUpdate("/master", topic, uris)
+    return uris
 
 
 def watch_subscriptions(subscribers, period=1.0, clock=time.monotonic):
     """Check every ``period`` s of wall time (a daemon thread: the node's ROS clock may be
-    a simulated one that stands still) that each of ``subscribers`` (WatchedSubscriber)
-    is connected to every publisher the master lists; unregister and subscribe again
-    (all of a topic's together) when one has not been for its grace. Returns the thread."""
+    a simulated one that stands still) that each topic of ``subscribers``
+    (WatchedSubscriber) is connected to every publisher the master lists; when one has
+    not been for its grace, connect again to the missing ones. Returns the thread."""
     master = rosgraph.Master(rospy.get_name())
     stop = threading.Event()
     rospy.on_shutdown(stop.set)
-    by_topic = {}
+    # one watch per topic: rospy shares a topic's connections among a node's subscribers
+    topics = {}
     for sub in subscribers:
-        by_topic.setdefault(sub.topic, []).append(sub)
+        if sub.topic not in topics:
+            topics[sub.topic] = (sub, ConnectionWatch(sub.grace))
+
+    def check(publishers):
+        listed = {topic: nodes for topic, nodes in publishers}
+        now = clock()
+        for topic, (sub, watch) in topics.items():
+            # every publisher counts, the node itself too: rospy connects to its own
+            # publisher through the loopback like to any other
+            nodes = listed.get(topic, [])
+            connections = sub.subscriber.get_num_connections()
+            if not watch.check(now, connections, len(nodes)):
+                continue
+            uris = _connect_again(master, topic, nodes)
+            rospy.logwarn("%s: %s: connected to %d of the %d publisher(s) the master lists: "
+                          "connecting again to %s (next check in %.0f s)", rospy.get_name(),
+                          topic, connections, len(nodes), ", ".join(uris), watch.grace)
 
     def loop():
         while not stop.wait(period) and not rospy.is_shutdown():
             try:
                 publishers, _, _ = master.getSystemState()
-            except Exception:  # the master busy or going down: the next period asks again
-                continue
-            listed = {topic: nodes for topic, nodes in publishers}
-            now = clock()
-            for topic, subs in by_topic.items():
-                checks = [sub.due(now, listed.get(topic, ())) for sub in subs]
-                if not any(due for due, _, _ in checks):
-                    continue
-                _, connections, count = checks[0]
-                rospy.logwarn("%s: %s: connected to %d of the %d publisher(s) the master "
-                              "lists: subscribing again (next check in %.0f s)",
-                              rospy.get_name(), topic, connections, count,
-                              max(sub.watch.grace for sub in subs))
-                for sub in subs:   # the shared connection goes with the last of them
-                    sub.subscriber.unregister()
-                for sub in subs:
-                    sub.watch.reset()
-                    sub.subscribe()
+                check(publishers)
+            except Exception as exc:  # the master or the node busy or going down: the
+                if not rospy.is_shutdown():   # next period tries again
+                    rospy.logdebug("%s: watch_subscriptions: %s", rospy.get_name(), exc)
 
     thread = threading.Thread(target=loop, name="watch_subscriptions", daemon=True)
     thread.start()

@@ -88,7 +88,8 @@ def main() -> None:
             for topic, mode in (("takeoff", protocol.DroneMode.TAKE_OFF),
                                 ("land", protocol.DroneMode.LAND),
                                 ("emergency", protocol.DroneMode.EMERGENCY)):
-                rospy.Subscriber("/drone/" + topic, Empty, mode_callback(mode), queue_size=1)
+                watched.append(WatchedSubscriber("/drone/" + topic, Empty, mode_callback(mode),
+                                                 queue_size=1))
         else:
             watched.append(WatchedSubscriber("/{}/cmd_vel".format(body), Twist,
                                              twist_callback(body), queue_size=1))

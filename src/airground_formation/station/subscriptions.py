@@ -1,23 +1,23 @@
-"""When a subscription that lost its publishers should subscribe again.
+"""When a subscription that lost its publishers should connect to them again.
 
 rospy connects a subscriber to a publisher when the master tells it of the publisher
 (publisherUpdate) or when it registers and the master lists the publisher. One failed
 attempt is not retried: a publisher that registers in the instant the subscriber does,
-or that refuses or drops the first connection on a busy machine, leaves the subscriber
+or that refuses the first connection on a busy machine, leaves the subscriber
 unconnected for good while the master lists both. A fresh-clone CI run saw it: the
 supervisor never heard ``/bridge/drone/status`` and held the start for 160 s with the
 link up. :class:`ConnectionWatch` decides, from the counts alone, when the adapter
-should unregister and subscribe again (which makes rospy ask the master and connect to
-every publisher it lists). It knows nothing of ROS; the clock is the caller's.
+should have rospy connect again to the publishers the master lists. It knows nothing of
+ROS; the clock is the caller's.
 """
 
 import math
 
 #: s of wall time a subscription may have fewer connections than the master lists
-#: publishers before it subscribes again: a connection takes milliseconds on one machine,
+#: publishers before it connects again: a connection takes milliseconds on one machine,
 #: a second or so on a busy one.
 DEFAULT_GRACE = 2.0
-#: s: the longest wait between two attempts when subscribing again does not connect (a
+#: s: the longest wait between two attempts when connecting again does not help (a
 #: publisher that died without unregistering stays listed by the master).
 MAX_GRACE = 32.0
 
@@ -34,15 +34,11 @@ class ConnectionWatch:
         self.base_grace = grace
         self.max_grace = max_grace
         self.grace = grace        # the wait now: doubled after each attempt that did not help
-        self.resubscribed = 0     # how many times check() said to subscribe again
+        self.attempts = 0         # how many times check() said to connect again
         self._short_since = None  # when connections first fell short of the publishers
 
-    def reset(self) -> None:
-        """The subscription was made again: it gets a new grace to connect."""
-        self._short_since = None
-
     def check(self, now: float, connections: int, publishers: int) -> bool:
-        """True when the subscription should be made again: it has had fewer connections
+        """True when the subscription should connect again: it has had fewer connections
         than the master lists publishers (not counting the node itself) for ``grace`` s.
         Counting restarts after a True, with ``grace`` doubled (up to ``max_grace``) until
         the subscription is connected again."""
@@ -56,6 +52,6 @@ class ConnectionWatch:
         if now - self._short_since < self.grace:
             return False
         self._short_since = None
-        self.resubscribed += 1
+        self.attempts += 1
         self.grace = min(2.0 * self.grace, self.max_grace)
         return True
