@@ -20,7 +20,7 @@ log() { printf '[py38] %s\n' "$*"; }
 NODE_TESTS="test/unit/test_models.py test/unit/test_control.py test/unit/test_guard.py
   test/unit/test_controller_guard.py test/unit/test_station.py test/unit/test_start.py
   test/unit/test_protocol.py test/unit/test_jitter.py test/unit/test_stub_faults.py
-  test/unit/test_jammer.py test/unit/test_teleop.py"
+  test/unit/test_jammer.py test/unit/test_teleop.py test/unit/test_subscriptions.py"
 for extra in test/unit/test_natnet*.py test/unit/test_jetbot*.py test/unit/test_drone_link*.py; do
   [ -e "$extra" ] && NODE_TESTS="$NODE_TESTS $extra"
 done
