@@ -403,6 +403,15 @@ RVIZ_DIED = re.compile(r"\[rviz-\d+\] process has died \[pid \d+, exit code (-?\
 ATTEMPTS = 3
 #: rviz's exit code when it died of a segmentation fault (roslaunch: -11; a shell: 139)
 SEGFAULT = (-11, 139)
+#: s of wall time from the launch within which a segmentation fault of rviz counts as one
+#: while it starts (seen at 1.5 s under the CPU hog); later, it is a failure
+STARTING = 30.0
+
+
+def crashed_while_starting(died, started):
+    """Whether rviz's death (its exit code, or None), found just now, is a segmentation
+    fault while it started (the launch at ``started``, wall time)."""
+    return died in SEGFAULT and time.time() - started < STARTING
 
 
 def retrying_rviz_starts(start):
@@ -446,8 +455,9 @@ def show_replay(ros_env, sim_bag, tmp_path, config_path=RVIZ_CONFIG, config=None
     """replay.launch with rviz under Xvfb, from 1 s after t-bar (the formation formed), the
     player paused once 1 s of the bag has reached rviz; then the look. rviz 1.14 on Mesa's
     llvmpipe under Xvfb now and then dies of a segmentation fault while it starts (once in
-    about 20 starts here, before it had drawn anything): such a start is tried again, at
-    most ATTEMPTS times, and said; any other failure fails at once."""
+    about 20 starts here, before it had drawn anything): such a start (within STARTING s
+    of the launch) is tried again, at most ATTEMPTS times, and said; any other failure
+    fails at once."""
     need_tools()
     return retrying_rviz_starts(lambda attempt: show_replay_once(
         ros_env, sim_bag, tmp_path / "attempt{}".format(attempt), config_path, config, done))
@@ -466,7 +476,7 @@ def show_replay_once(ros_env, sim_bag, tmp_path, config_path, config, done):
         started = time.time()
         with launched(REPLAY, args, env, port, log):
             rc, text, died = run_probe(["fleet", str(out), "300", "1.0"] + shown, env, log, 400)
-            if died in SEGFAULT and rc != 0:
+            if crashed_while_starting(died, started):
                 print(tail(log, 5))
                 return None
             assert rc == 0, text + tail(log)
@@ -534,8 +544,9 @@ def run_live_rviz_check(ros_env, tmp_path, scenario="triangle_top", rate=3.0,
     ``require_ok`` a global status Ok (the relay's TF makes the fixed frame known).
     Not collected by pytest (it uses the stub's fixed ports by default); call it from a
     test or from Python with the ``ros_env`` of test/integration/conftest.py. rviz dying
-    of a segmentation fault while it starts (Mesa's llvmpipe, as in show_replay) is
-    tried again, at most ATTEMPTS times, and said; any other failure fails at once."""
+    of a segmentation fault while it starts (Mesa's llvmpipe, as in show_replay: within
+    STARTING s of the launch) is tried again, at most ATTEMPTS times, and said; any other
+    failure fails at once."""
     need_tools()
     problems, facts, png, times, errors = retrying_rviz_starts(
         lambda attempt: _live_rviz_once(ros_env, tmp_path / "attempt{}".format(attempt),
@@ -552,7 +563,7 @@ def run_live_rviz_check(ros_env, tmp_path, scenario="triangle_top", rate=3.0,
 def _live_rviz_once(ros_env, tmp_path, scenario, rate, command_port, mocap_port,
                     natnet_ports, require_ok):
     """One start of run_live_rviz_check's graph: (problems, facts, png, times, errors), or
-    None when rviz died before the probe had seen the formation held."""
+    None when rviz died of a segmentation fault while it started."""
     tmp_path.mkdir(parents=True, exist_ok=True)
     with xvfb() as disp:
         env, port = graph_env(ros_env, tmp_path, disp)
@@ -565,7 +576,7 @@ def _live_rviz_once(ros_env, tmp_path, scenario, rate, command_port, mocap_port,
         with launched(SIM, args, env, port, tmp_path / "sim.log"):
             rc, text, died = run_probe(["live", str(out), "180", "2.0"], env,
                                        tmp_path / "sim.log", 240)
-            if died in SEGFAULT and rc != 0:
+            if crashed_while_starting(died, started):
                 print(tail(tmp_path / "sim.log", 5))
                 return None
             assert died is None, "rviz died (exit code {})\n{}".format(died, tail(tmp_path / "sim.log"))

@@ -1,7 +1,7 @@
 """rospy subscriptions that connect again when rospy lost a publisher's connection.
 
 The decision is :class:`airground_formation.station.subscriptions.ConnectionWatch`'s;
-this adapter counts the connections (``Subscriber.get_num_connections``) and the
+this adapter counts the connections (the subscriber's live connections) and the
 publishers the master lists (one ``getSystemState`` for all the node's watched
 topics). When a topic is due it does what the master does when a publisher registers:
 it calls the node's own slave API, ``publisherUpdate(topic, uris)``, with the URIs of
@@ -28,6 +28,24 @@ class WatchedSubscriber:
         self.grace = grace
         self.subscriber = rospy.Subscriber(self.topic, msg_type, callback,
                                            queue_size=queue_size)
+
+
+def _live_connections(subscriber):
+    """The subscriber's connections that rospy has not given up on. rospy counts a
+    connection from before its socket is up (it retries) and may give one up without
+    removing it (``done`` set after a failed handshake): such a one is dropped here, so
+    that it neither hides a missing publisher nor makes rospy skip that publisher's URI
+    when it connects again."""
+    impl = getattr(subscriber, "impl", None)
+    if impl is None:
+        return 0
+    live = 0
+    for conn in list(getattr(impl, "connections", [])):
+        if getattr(conn, "done", False):
+            impl.remove_connection(conn)
+        else:
+            live += 1
+    return live
 
 
 def _connect_again(master, topic, nodes):
@@ -65,10 +83,15 @@ def watch_subscriptions(subscribers, period=1.0, clock=time.monotonic):
             # every publisher counts, the node itself too: rospy connects to its own
             # publisher through the loopback like to any other
             nodes = listed.get(topic, [])
-            connections = sub.subscriber.get_num_connections()
+            connections = _live_connections(sub.subscriber)
             if not watch.check(now, connections, len(nodes)):
                 continue
-            uris = _connect_again(master, topic, nodes)
+            try:
+                uris = _connect_again(master, topic, nodes)
+            except Exception as exc:  # the master or this node busy: the next attempt
+                rospy.logwarn("%s: %s: connecting again failed: %s", rospy.get_name(),
+                              topic, exc)
+                continue
             rospy.logwarn("%s: %s: connected to %d of the %d publisher(s) the master lists: "
                           "connecting again to %s (next check in %.0f s)", rospy.get_name(),
                           topic, connections, len(nodes), ", ".join(uris), watch.grace)

@@ -39,7 +39,8 @@ class ConnectionWatch:
 
     def check(self, now: float, connections: int, publishers: int) -> bool:
         """True when the subscription should connect again: it has had fewer connections
-        than the master lists publishers (not counting the node itself) for ``grace`` s.
+        than the master lists publishers (the node itself too: rospy connects to its own
+        publisher through the loopback) for ``grace`` s.
         Counting restarts after a True, with ``grace`` doubled (up to ``max_grace``) until
         the subscription is connected again."""
         if connections >= publishers:
