@@ -57,7 +57,7 @@ def main() -> None:
         if go:
             step("pose")
 
-    watched = []   # subscribed again should rospy lose a connection (watch_subscriptions)
+    watched = []   # connected again should rospy lose a publisher (watch_subscriptions)
     gate = params.start_gate(lock, lambda _gate: ctl.state_changed(), watched=watched)
     ready = params.readiness_reporter("drone")
 

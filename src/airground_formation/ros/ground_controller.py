@@ -74,7 +74,7 @@ def main() -> None:
                 step("pose")
         return on_pose
 
-    # every input, subscribed again should rospy lose a connection (watch_subscriptions)
+    # every input, connected again should rospy lose a publisher (watch_subscriptions)
     watched = []
     guard_pub = None
     if settings is not None:   # the guard keeps the other robot's centre at its limit

@@ -1,7 +1,7 @@
 """rospy subscriptions that connect again when rospy lost a publisher's connection.
 
 The decision is :class:`airground_formation.station.subscriptions.ConnectionWatch`'s;
-this adapter counts the connections (the subscriber's live connections) and the
+this adapter counts the subscriber's live connections and the
 publishers the master lists (one ``getSystemState`` for all the node's watched
 topics). When a topic is due it does what the master does when a publisher registers:
 it calls the node's own slave API, ``publisherUpdate(topic, uris)``, with the URIs of

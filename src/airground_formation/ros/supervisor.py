@@ -2,8 +2,8 @@
 
 Collects each controller's readiness (``/formation/ready/<agent>``), with
 ``~wait_for_links`` (default true) the bridge's link to each agent's robot
-(``/bridge/<agent>/status``, LinkStatus: connected; each of these subscriptions is made
-again should rospy lose its connection to a publisher the master lists), and with
+(``/bridge/<agent>/status``, LinkStatus: connected; each of these connects again should
+rospy lose its connection to a publisher the master lists), and with
 ``~recorder`` set, waits until that node has subscribed to every topic of
 ``~record_topics`` and is connected to each topic's publishers; publishes the run's
 state, latched, on ``/formation/state`` (FormationState). ``~auto_start`` starts as soon
@@ -103,7 +103,7 @@ def main() -> None:
                 core.link_status(agent, msg.connected, rospy.get_time())
         return callback
 
-    # every input the start waits for, subscribed again should rospy lose a connection
+    # every input the start waits for, connected again should rospy lose a publisher
     inputs = []
     for agent in agents:
         inputs.append(WatchedSubscriber("/formation/ready/" + agent, Bool, reported(agent)))

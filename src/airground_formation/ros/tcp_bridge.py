@@ -54,7 +54,7 @@ def main() -> None:
 
     # The stop is the bridge's own: it holds every robot at zero whatever the controllers
     # (dead or alive) send, until the supervisor starts the run again.
-    # the stop and the commands, subscribed again should rospy lose a connection
+    # the stop and the commands, connected again should rospy lose a publisher
     watched = []
     gate = params.start_gate(threading.Lock(), on_state, watched=watched)
 
