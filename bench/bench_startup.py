@@ -2,7 +2,7 @@
 
 Whole processes, medians of ``--repeat`` runs each (alternated): wall time, CPU time (user +
 system) and peak RSS of ``python -m airground_formation --help``, ``gains --help``,
-``analyze --help``, and of importing a node's core (``station.controllers``), the stub
+``analyze --help``, and of importing a node's core (``station.ground_control``), the stub
 (``stub.server``) and the bag analysis. ``--src DIR`` times another checkout's sources
 instead (e.g. an older commit, for a before/after). The import rule itself is a test
 (test/unit/test_imports.py); this prints figures, it has no target.
@@ -23,7 +23,7 @@ ENTRY_POINTS = (
     ("--help", ["-m", "airground_formation", "--help"]),
     ("gains --help", ["-m", "airground_formation", "gains", "--help"]),
     ("analyze --help", ["-m", "airground_formation", "analyze", "--help"]),
-    ("import station.controllers", ["-c", "import airground_formation.station.controllers"]),
+    ("import station.ground_control", ["-c", "import airground_formation.station.ground_control"]),
     ("import stub.server", ["-c", "import airground_formation.stub.server"]),
     ("import analysis.bag_analysis", ["-c", "import airground_formation.analysis.bag_analysis"]),
 )

@@ -7,7 +7,7 @@ import os
 
 import pytest
 
-from airground_formation.station.controllers import StepSchedule
+from airground_formation.station.schedule import StepSchedule
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 

@@ -1,4 +1,4 @@
-"""The collision guard in the controller nodes' core (station.controllers), without ROS:
+"""The collision guard in the controller nodes' core (station.ground_control), without ROS:
 G2's law driven straight at G1 is stopped at the limit with the guard, and collides
 without it; G1 keeps the paper's command while G2 complies; a cone is kept at its limit."""
 
@@ -9,7 +9,7 @@ import pytest
 
 from airground_formation.core import models
 from airground_formation.core.control import FormationTarget, GroundLimits
-from airground_formation.station.controllers import GroundControllerCore, GuardSettings
+from airground_formation.station.ground_control import GroundControllerCore, GuardSettings
 from airground_formation.station.tracking import PoseLimits
 from airground_formation.study.scenario import load_scenario
 from airground_formation.synthesis.gains import load_controller_gains

@@ -41,10 +41,12 @@ except ImportError:
             break
 """
 
-STATION_MODULES = ("controllers", "links", "monitor", "protocol", "relay", "start", "tracking")
-ROS_MODULES = ("drone_controller", "formation_monitor", "ground_controller", "jammer_script",
-               "jetbot_backend", "mocap_relay", "obstacles", "params", "supervisor",
-               "tcp_bridge", "teleop_joy", "teleop_keyboard")
+STATION_MODULES = ("drone_control", "ground_control", "links", "monitor", "protocol", "relay",
+                   "schedule", "start", "tracking")
+ROS_MODULES = ("controller_loop", "drone_controller", "formation_monitor", "ground_controller",
+               "jammer_script", "jetbot_backend", "mocap_relay", "obstacles", "params",
+               "start_stop", "subscriptions", "supervisor", "tcp_bridge", "teleop_joy",
+               "teleop_keyboard", "wiring")
 
 
 def _env(root, **extra):

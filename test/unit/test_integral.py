@@ -18,8 +18,8 @@ from airground_formation.core import error_system as es
 from airground_formation.core.compiled import python_version_of
 from airground_formation.core.control import GroundLimits
 from airground_formation.errors import ConfigError
-from airground_formation.station.controllers import (DroneControllerCore, GatedDroneController,
-                                                     GroundControllerCore)
+from airground_formation.station.drone_control import DroneControllerCore, GatedDroneController
+from airground_formation.station.ground_control import GroundControllerCore
 from airground_formation.station.relay import RelayCore
 from airground_formation.station.start import RunState, StartGate
 from airground_formation.station.tracking import PoseLimits

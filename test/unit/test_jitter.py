@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 from airground_formation.core.control import GroundLimits
-from airground_formation.station.controllers import DroneControllerCore, GroundControllerCore
+from airground_formation.station.drone_control import DroneControllerCore
+from airground_formation.station.ground_control import GroundControllerCore
 from airground_formation.station.relay import RelayCore
 from airground_formation.station.tracking import PoseFilter, PoseLimits, TrackedBody
 from airground_formation.study.scenario import load_scenario

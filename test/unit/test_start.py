@@ -180,7 +180,7 @@ def test_the_drone_holds_its_start_then_flies_then_hovers_where_the_stop_found_i
     """GatedDroneController (the drone node's logic): before the start the law about the
     start position (no command while there), after it the formation law, after a stop the
     law about the stop position."""
-    from airground_formation.station.controllers import GatedDroneController
+    from airground_formation.station.drone_control import GatedDroneController
     from airground_formation.station.tracking import PoseLimits
     from airground_formation.study.scenario import load_scenario
     from airground_formation.synthesis.gains import load_controller_gains

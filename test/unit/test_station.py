@@ -13,7 +13,8 @@ from airground_formation.core.control import GroundLimits
 from airground_formation.synthesis.gains import load_controller_gains
 from airground_formation.station.links import MocapReceiver, RobotLink
 from airground_formation.study.scenario import load_scenario
-from airground_formation.station.controllers import DroneControllerCore, GroundControllerCore
+from airground_formation.station.drone_control import DroneControllerCore
+from airground_formation.station.ground_control import GroundControllerCore
 from airground_formation.station.monitor import FormationMonitorCore
 from airground_formation.station.tracking import (PoseFilter, PoseLimits, VelocityEstimator,
                                                   yaw_from_quaternion)

@@ -10,7 +10,9 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from airground_formation.msg import (FormationError, ObstacleArray, ObstacleDistances)
 from airground_formation.ros import params
+from airground_formation.ros.start_stop import start_gate
 from airground_formation.ros.subscriptions import WatchedSubscriber, watch_subscriptions
+from airground_formation.ros.wiring import POSE_TOPIC, fatal, ros_time, timer, tracker_callback
 from airground_formation.station.monitor import FormationMonitorCore, obstacle_distances
 from airground_formation.study.figures import desired_points
 
@@ -49,6 +51,114 @@ def _markers(scenario, now):
     return arr
 
 
+class Monitor:
+    """The monitor's topics around FormationMonitorCore: the errors at each tick, the
+    distances to the obstacles, the halt (mode no_apf: a collision halts the ground
+    robots), the rviz markers each second, and the end of the launch once the formation
+    has held ``hold_time`` s (> 0) or after ``duration`` s (> 0)."""
+
+    def __init__(self, core: FormationMonitorCore, scenario, lock, d_safe, halt_on_collision,
+                 hold_time, duration) -> None:
+        self.core, self.scenario, self.lock, self.d_safe = core, scenario, lock, d_safe
+        self.halt_on_collision, self.hold_time, self.duration = (halt_on_collision,
+                                                                 hold_time, duration)
+        self.pub = rospy.Publisher("/formation/error", FormationError, queue_size=10)
+        self.obstacles = None   # the last /obstacles message
+        self.distance_pub = rospy.Publisher("/formation/obstacle_distances",
+                                            ObstacleDistances, queue_size=10)
+        self.halt_pub = rospy.Publisher("/formation/halt", Bool, queue_size=1, latch=True)
+        self.markers = rospy.Publisher("/formation/markers", MarkerArray, queue_size=1,
+                                       latch=True)
+        self.state = {"start": None, "collisions": 0, "reported": False, "last_markers": -1e9}
+
+    def subscribe(self):
+        """The poses, /obstacles and the supervisor's state, watched."""
+        watched = []   # connected again should rospy lose a publisher (watch_subscriptions)
+        for body in ("drone", "g1", "g2"):
+            # every pose is a sample of t-bar (as in the bag): a queue for seconds of poses,
+            # so that a busy moment delays the monitor's samples instead of dropping them
+            watched.append(WatchedSubscriber(POSE_TOPIC.format(body), PoseStamped,
+                                             tracker_callback(self.core.bodies[body],
+                                                              self.lock),
+                                             queue_size=1000))
+        watched.append(WatchedSubscriber("/obstacles", ObstacleArray, self.on_obstacles,
+                                         queue_size=1))
+        start_gate(self.lock, self.on_state, watched=watched)
+        watch_subscriptions(watched)
+
+    def on_obstacles(self, msg):
+        self.obstacles = msg
+
+    def on_state(self, gate):
+        if gate.start_time is not None:
+            self.core.engage(gate.start_time)   # t = 0 of t-bar: the supervisor's start time
+
+    def publish_distances(self, sample, stamp):
+        """From the same poses as the errors; a dynamic obstacle (the jammer) of an
+        /obstacles message older than 0.5 s is left out, the static cones stay."""
+        seen = self.obstacles
+        if seen is None:
+            return
+        fresh = sample.stamp - seen.header.stamp.to_sec() <= 0.5
+        kept = [(p, r) for p, r, d in zip(seen.positions, seen.radii, seen.dynamic)
+                if fresh or not d]
+        if not kept:
+            return
+        table = obstacle_distances(sample.centres, [(p.x, p.y, r) for p, r in kept],
+                                   self.d_safe)
+        msg = ObstacleDistances()
+        msg.header.stamp, msg.header.frame_id = stamp, "world"
+        msg.robots = list(table.robots)
+        msg.obstacles, msg.radii = [p for p, _ in kept], [r for _, r in kept]
+        msg.distances = [d for row in table.distances for d in row]
+        msg.min_clearance = table.min_clearance
+        self.distance_pub.publish(msg)
+
+    def finish(self, reason):
+        if not self.state["reported"]:
+            self.state["reported"] = True
+            rospy.loginfo("formation_monitor: %s; collisions %d", reason, self.core.collisions)
+            rospy.signal_shutdown(reason)
+
+    def publish_sample(self, sample, now):
+        """The errors, the distances, the halt and the hold's end of one sample."""
+        state = self.state
+        msg = FormationError()
+        msg.header.stamp = ros_time(now)
+        msg.header.frame_id = "world"
+        (msg.e_ax, msg.e_ay, msg.e_da1x, msg.e_da1y, msg.e_d12x, msg.e_d12y) = sample.errors
+        msg.center_distance_12 = sample.center_distance_12
+        msg.collision = sample.collision
+        msg.t_bar = math.nan if sample.t_bar is None else sample.t_bar
+        msg.held_for = sample.held_for
+        self.pub.publish(msg)
+        self.publish_distances(sample, msg.header.stamp)
+        if sample.collision and self.halt_on_collision and not state.get("halted"):
+            state["halted"] = True
+            rospy.logwarn("formation_monitor: collision at %.2f s: halting the ground robots "
+                          "(mode no_apf)", now)
+            self.halt_pub.publish(Bool(data=True))
+        if self.hold_time > 0 and sample.held_for >= self.hold_time:
+            self.finish("formation held for {:.1f} s, t_bar {:.2f} s".format(sample.held_for,
+                                                                             sample.t_bar))
+
+    def tick(self, _event):
+        state = self.state
+        now = rospy.get_time()
+        with self.lock:
+            sample = self.core.sample(now)
+        if state["start"] is None and sample is not None:
+            state["start"] = now
+        if sample is not None:
+            self.publish_sample(sample, now)
+        if now - state["last_markers"] >= 1.0 or now < state["last_markers"]:
+            state["last_markers"] = now
+            self.markers.publish(_markers(self.scenario, rospy.Time.now()))
+        if (self.duration > 0 and state["start"] is not None
+                and now - state["start"] >= self.duration):
+            self.finish("duration of {:.1f} s reached".format(self.duration))
+
+
 def main() -> None:
     """The six errors, distances, collisions and t-bar as it evolves on /formation/error;
     each ground robot's distance to each obstacle of /obstacles on
@@ -62,7 +172,7 @@ def main() -> None:
     try:
         scenario, gains = params.scenario_and_gains()
     except Exception as exc:
-        params.fatal("formation_monitor", exc)
+        fatal("formation_monitor", exc)
     epsilon = params.number("epsilon", scenario.epsilon, positive=True)
     d_safe = params.number("d_safe", 0.13, positive=True)
     # ~replay true (replay.launch): no supervisor, so t = 0 of t-bar is the first pose's
@@ -72,94 +182,11 @@ def main() -> None:
                                 pose_limits=params.pose_limits(),
                                 max_gap=params.number("max_gap", 0.5, positive=True),
                                 wait_for_start=not replay)
-    lock = threading.Lock()
-    watched = []   # connected again should rospy lose a publisher (watch_subscriptions)
-    for body in ("drone", "g1", "g2"):
-        # every pose is a sample of t-bar (as in the bag): a queue for seconds of poses,
-        # so that a busy moment delays the monitor's samples instead of dropping them
-        watched.append(WatchedSubscriber(params.POSE_TOPIC.format(body), PoseStamped,
-                                         params.tracker_callback(core.bodies[body], lock),
-                                         queue_size=1000))
-    pub = rospy.Publisher("/formation/error", FormationError, queue_size=10)
-    obstacles = {"msg": None}
-    distance_pub = rospy.Publisher("/formation/obstacle_distances", ObstacleDistances,
-                                   queue_size=10)
-
-    def on_obstacles(msg):
-        obstacles["msg"] = msg
-
-    watched.append(WatchedSubscriber("/obstacles", ObstacleArray, on_obstacles, queue_size=1))
-
-    def publish_distances(sample, stamp):
-        """From the same poses as the errors; a dynamic obstacle (the jammer) of an
-        /obstacles message older than 0.5 s is left out, the static cones stay."""
-        seen = obstacles["msg"]
-        if seen is None:
-            return
-        fresh = sample.stamp - seen.header.stamp.to_sec() <= 0.5
-        kept = [(p, r) for p, r, d in zip(seen.positions, seen.radii, seen.dynamic)
-                if fresh or not d]
-        if not kept:
-            return
-        table = obstacle_distances(sample.centres, [(p.x, p.y, r) for p, r in kept], d_safe)
-        msg = ObstacleDistances()
-        msg.header.stamp, msg.header.frame_id = stamp, "world"
-        msg.robots = list(table.robots)
-        msg.obstacles, msg.radii = [p for p, _ in kept], [r for _, r in kept]
-        msg.distances = [d for row in table.distances for d in row]
-        msg.min_clearance = table.min_clearance
-        distance_pub.publish(msg)
-
-    halt_pub = rospy.Publisher("/formation/halt", Bool, queue_size=1, latch=True)
     halt_on_collision = params.choice("mode", "ideal", ("ideal", "no_apf")) == "no_apf"
-
-    def on_state(gate):
-        if gate.start_time is not None:
-            core.engage(gate.start_time)   # t = 0 of t-bar: the supervisor's start time
-
-    params.start_gate(lock, on_state, watched=watched)
-    watch_subscriptions(watched)
-    markers = rospy.Publisher("/formation/markers", MarkerArray, queue_size=1, latch=True)
     hold_time = params.number("hold_time", 0.0, nonnegative=True)
     duration = params.number("duration", 0.0, nonnegative=True)
-    state = {"start": None, "collisions": 0, "reported": False, "last_markers": -1e9}
-
-    def finish(reason):
-        if not state["reported"]:
-            state["reported"] = True
-            rospy.loginfo("formation_monitor: %s; collisions %d", reason, core.collisions)
-            rospy.signal_shutdown(reason)
-
-    def tick(_event):
-        now = rospy.get_time()
-        with lock:
-            sample = core.sample(now)
-        if state["start"] is None and sample is not None:
-            state["start"] = now
-        if sample is not None:
-            msg = FormationError()
-            msg.header.stamp = params.ros_time(now)
-            msg.header.frame_id = "world"
-            (msg.e_ax, msg.e_ay, msg.e_da1x, msg.e_da1y, msg.e_d12x, msg.e_d12y) = sample.errors
-            msg.center_distance_12 = sample.center_distance_12
-            msg.collision = sample.collision
-            msg.t_bar = math.nan if sample.t_bar is None else sample.t_bar
-            msg.held_for = sample.held_for
-            pub.publish(msg)
-            publish_distances(sample, msg.header.stamp)
-            if sample.collision and halt_on_collision and not state.get("halted"):
-                state["halted"] = True
-                rospy.logwarn("formation_monitor: collision at %.2f s: halting the ground robots "
-                              "(mode no_apf)", now)
-                halt_pub.publish(Bool(data=True))
-            if hold_time > 0 and sample.held_for >= hold_time:
-                finish("formation held for {:.1f} s, t_bar {:.2f} s".format(sample.held_for,
-                                                                            sample.t_bar))
-        if now - state["last_markers"] >= 1.0 or now < state["last_markers"]:
-            state["last_markers"] = now
-            markers.publish(_markers(scenario, rospy.Time.now()))
-        if duration > 0 and state["start"] is not None and now - state["start"] >= duration:
-            finish("duration of {:.1f} s reached".format(duration))
-
-    params.timer(gains.model.dt, tick)
+    monitor = Monitor(core, scenario, threading.Lock(), d_safe, halt_on_collision, hold_time,
+                      duration)
+    monitor.subscribe()
+    timer(gains.model.dt, monitor.tick)
     rospy.spin()

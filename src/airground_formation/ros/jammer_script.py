@@ -7,6 +7,8 @@ from geometry_msgs.msg import PoseStamped, Twist
 
 from airground_formation.jammer.script import JammerLimits, JammerScript
 from airground_formation.ros import params
+from airground_formation.ros.start_stop import start_gate
+from airground_formation.ros.wiring import POSE_TOPIC, fatal, timer, tracker_callback
 from airground_formation.station.tracking import TrackedBody
 from airground_formation.study.scenario import load_scenario
 
@@ -27,16 +29,16 @@ def main() -> None:
             v_max=params.number("v_max", 0.5, positive=True), omega_max=params.number("omega_max", 0.5, positive=True)))
         rate = params.number("rate", 50.0, positive=True)
     except Exception as exc:
-        params.fatal("jammer_script", exc)
+        fatal("jammer_script", exc)
     lock = threading.Lock()
     tracks = {b: TrackedBody(params.pose_limits().for_body(b), track_velocity=False)
               for b in ("jammer", "drone", "g1", "g2")}
     for body, track in tracks.items():
-        rospy.Subscriber(params.POSE_TOPIC.format(body), PoseStamped, params.tracker_callback(track, lock),
+        rospy.Subscriber(POSE_TOPIC.format(body), PoseStamped, tracker_callback(track, lock),
                          queue_size=1)
     pub = rospy.Publisher(params.param("topic", "/jammer/cmd_vel"), Twist, queue_size=1)
     state = {"leg": None}
-    gate = params.start_gate(lock)
+    gate = start_gate(lock)
 
     def tick(_event):
         now = rospy.get_time()
@@ -58,5 +60,5 @@ def main() -> None:
                 t, (j.x, j.y, j.yaw), {b: (s.x, s.y) for b, s in fresh.items()})
         pub.publish(cmd)
 
-    params.timer(1.0 / rate, tick)
+    timer(1.0 / rate, tick)
     rospy.spin()

@@ -7,6 +7,7 @@ from geometry_msgs.msg import Point, PoseStamped
 
 from airground_formation.msg import ObstacleArray
 from airground_formation.ros import params
+from airground_formation.ros.wiring import POSE_TOPIC, fatal, timer, tracker_callback
 from airground_formation.ros.subscriptions import WatchedSubscriber, watch_subscriptions
 from airground_formation.station.tracking import TrackedBody
 from airground_formation.study.scenario import load_scenario
@@ -18,15 +19,15 @@ def main() -> None:
     try:
         scenario = load_scenario(params.param("scenario", "triangle_top"))
     except Exception as exc:
-        params.fatal("obstacles", exc)
+        fatal("obstacles", exc)
     cone_radius = params.number("cone_radius", scenario.obstacle_radius, nonnegative=True)
     jammer_radius = params.number("jammer_radius", 0.13, nonnegative=True)
     jammer = TrackedBody(params.pose_limits().for_body("jammer"))
     lock = threading.Lock()
     # the guard's jammer entry: connected again should rospy lose the publisher
     watch_subscriptions([WatchedSubscriber(
-        params.param("jammer_topic", params.POSE_TOPIC.format("jammer")), PoseStamped,
-        params.tracker_callback(jammer, lock), queue_size=1)])
+        params.param("jammer_topic", POSE_TOPIC.format("jammer")), PoseStamped,
+        tracker_callback(jammer, lock), queue_size=1)])
     pub = rospy.Publisher("/obstacles", ObstacleArray, queue_size=1)
 
     def tick(_event):
@@ -46,5 +47,5 @@ def main() -> None:
             msg.dynamic.append(True)
         pub.publish(msg)
 
-    params.timer(0.05, tick)
+    timer(0.05, tick)
     rospy.spin()

@@ -22,7 +22,9 @@ from std_srvs.srv import Trigger, TriggerResponse
 
 from airground_formation.msg import FormationState, LinkStatus
 from airground_formation.ros import params
+from airground_formation.ros.start_stop import STATE_TOPIC
 from airground_formation.ros.subscriptions import WatchedSubscriber, watch_subscriptions
+from airground_formation.ros.wiring import fatal, ros_time, timer
 from airground_formation.station.start import AGENTS, RunState, StartSupervisor
 
 
@@ -52,92 +54,120 @@ def _recording(master, node, topics):
                for topic in topics)
 
 
-def main() -> None:
-    rospy.init_node("formation_supervisor")
+def supervisor_core():
+    """(StartSupervisor, recorder, record topics) from ~agents, ~recorder, ~record_topics,
+    ~auto_start, ~start_lead and ~wait_for_links; a bad value ends the node naming it."""
     agents = params.param("agents", list(AGENTS))
     if not isinstance(agents, list) or not agents or any(a not in AGENTS for a in agents):
-        params.fatal(rospy.get_name(), ValueError("~agents: must be a non-empty list of {}, "
-                                                  "got {!r}".format(", ".join(AGENTS), agents)))
+        fatal(rospy.get_name(), ValueError("~agents: must be a non-empty list of {}, "
+                                           "got {!r}".format(", ".join(AGENTS), agents)))
     recorder = str(params.param("recorder", "") or "")
     topics = params.param("record_topics", [])
     if not isinstance(topics, list) or any(not isinstance(t, str) for t in topics):
-        params.fatal(rospy.get_name(), ValueError("~record_topics: must be a list of topic "
-                                                  "names, got {!r}".format(topics)))
+        fatal(rospy.get_name(), ValueError("~record_topics: must be a list of topic "
+                                           "names, got {!r}".format(topics)))
     try:
         core = StartSupervisor(agents, auto_start=bool(params.param("auto_start", True)),
                                wait_for_recorder=bool(recorder),
                                start_lead=params.number("start_lead", 0.2, nonnegative=True),
                                wait_for_links=bool(params.param("wait_for_links", True)))
     except ValueError as exc:
-        params.fatal(rospy.get_name(), exc)
-    lock = threading.Lock()
-    pub = rospy.Publisher(params.STATE_TOPIC, FormationState, queue_size=1, latch=True)
-    last = {"sent": None}
+        fatal(rospy.get_name(), exc)
+    return core, recorder, topics
 
-    def publish(now, force=False):
+
+class Supervisor:
+    """The supervisor's topics and services around StartSupervisor: the readiness and
+    link status in, the state out (latched, when it changes), /formation/start and
+    /formation/stop, the recorder's subscriptions checked while waiting."""
+
+    def __init__(self, core: StartSupervisor, recorder, topics) -> None:
+        self.core, self.recorder, self.topics = core, recorder, topics
+        self.lock = threading.Lock()
+        self.pub = rospy.Publisher(STATE_TOPIC, FormationState, queue_size=1, latch=True)
+        self.sent = None
+        self.master = None
+
+    def publish(self, now, force=False):
+        core = self.core
         missing = core.not_ready(now) if core.state == RunState.WAITING else []
         key = (core.state, core.start_time, core.resume_time, core.reason, tuple(missing))
-        if key == last["sent"] and not force:
+        if key == self.sent and not force:
             return
-        last["sent"] = key
+        self.sent = key
         msg = FormationState()
-        msg.header.stamp = params.ros_time(now)
+        msg.header.stamp = ros_time(now)
         msg.state = int(core.state)
         if core.start_time is not None:
-            msg.start_time = params.ros_time(core.start_time)
-            msg.resume_time = params.ros_time(core.resume_time)
+            msg.start_time = ros_time(core.start_time)
+            msg.resume_time = ros_time(core.resume_time)
         msg.reason, msg.not_ready = core.reason, missing
-        pub.publish(msg)
+        self.pub.publish(msg)
         rospy.loginfo("formation_supervisor: %s (%s)%s", core.state.name.lower(), core.reason,
                       "; not ready: " + ", ".join(missing) if missing else "")
 
-    def reported(agent):
+    def reported(self, agent):
         def callback(msg):
-            with lock:
-                core.report(agent, msg.data, rospy.get_time())
+            with self.lock:
+                self.core.report(agent, msg.data, rospy.get_time())
         return callback
 
-    def linked(agent):
+    def linked(self, agent):
         def callback(msg):
-            with lock:
-                core.link_status(agent, msg.connected, rospy.get_time())
+            with self.lock:
+                self.core.link_status(agent, msg.connected, rospy.get_time())
         return callback
 
-    # every input the start waits for, connected again should rospy lose a publisher
-    inputs = []
-    for agent in agents:
-        inputs.append(WatchedSubscriber("/formation/ready/" + agent, Bool, reported(agent)))
-        if core.wait_for_links:
-            inputs.append(WatchedSubscriber("/bridge/{}/status".format(agent), LinkStatus,
-                                            linked(agent)))
-    watch_subscriptions(inputs)
+    def subscribe(self):
+        """Every input the start waits for, connected again should rospy lose a
+        publisher."""
+        inputs = []
+        for agent in self.core.agents:
+            inputs.append(WatchedSubscriber("/formation/ready/" + agent, Bool,
+                                            self.reported(agent)))
+            if self.core.wait_for_links:
+                inputs.append(WatchedSubscriber("/bridge/{}/status".format(agent), LinkStatus,
+                                                self.linked(agent)))
+        watch_subscriptions(inputs)
 
-    def on_start(_req):
-        with lock:
-            ok, text = core.request_start(rospy.get_time())
-            publish(rospy.get_time())
+    def on_start(self, _req):
+        with self.lock:
+            ok, text = self.core.request_start(rospy.get_time())
+            self.publish(rospy.get_time())
         (rospy.loginfo if ok else rospy.logwarn)("formation_supervisor: start: %s", text)
         return TriggerResponse(success=ok, message=text)
 
-    def on_stop(_req):
-        with lock:
-            ok, text = core.request_stop(rospy.get_time())
-            publish(rospy.get_time())
+    def on_stop(self, _req):
+        with self.lock:
+            ok, text = self.core.request_stop(rospy.get_time())
+            self.publish(rospy.get_time())
         rospy.logwarn("formation_supervisor: %s", text)
         return TriggerResponse(success=ok, message=text)
 
-    rospy.Service("/formation/start", Trigger, on_start)
-    rospy.Service("/formation/stop", Trigger, on_stop)
-    master = rosgraph.Master(rospy.get_name())
+    def serve(self):
+        """The start and stop services, and the master the recorder is looked up on."""
+        rospy.Service("/formation/start", Trigger, self.on_start)
+        rospy.Service("/formation/stop", Trigger, self.on_stop)
+        self.master = rosgraph.Master(rospy.get_name())
 
-    def tick(_event):
+    def tick(self, _event):
+        core, recorder = self.core, self.recorder
         waiting = core.state == RunState.WAITING
-        recorded = bool(recorder) and waiting and _recording(master, recorder, topics)
-        with lock:
+        recorded = bool(recorder) and waiting and _recording(self.master, recorder,
+                                                             self.topics)
+        with self.lock:
             if recorder and waiting:   # once it has subscribed, it stays (and a resume
                 core.recorder_ready(recorded)  # after a stop does not wait for it again)
             core.step(rospy.get_time())
-            publish(rospy.get_time())
+            self.publish(rospy.get_time())
 
-    params.timer(0.05, tick)
+
+def main() -> None:
+    """The start barrier and the emergency stop of the graph (see the module)."""
+    rospy.init_node("formation_supervisor")
+    core, recorder, topics = supervisor_core()
+    supervisor = Supervisor(core, recorder, topics)
+    supervisor.subscribe()
+    supervisor.serve()
+    timer(0.05, supervisor.tick)
     rospy.spin()

@@ -5,6 +5,8 @@ import rospy
 from geometry_msgs.msg import Twist
 
 from airground_formation.ros import params
+from airground_formation.ros.start_stop import fleet_stop
+from airground_formation.ros.wiring import fatal
 
 
 def main() -> None:
@@ -22,14 +24,14 @@ def main() -> None:
                          scale_angular=params.number("scale_angular", 0.5),
                          stop_button=params.index("stop_button", 1))
     except ValueError as exc:
-        params.fatal("teleop_joy", exc)
+        fatal("teleop_joy", exc)
     pub = rospy.Publisher(params.param("topic", "/jammer/cmd_vel"), Twist, queue_size=1)
 
     def on_joy(msg):
         cmd = core.joy(msg.axes, msg.buttons)
         if core.fleet_stop:
             core.fleet_stop = False
-            params.fleet_stop("teleop_joy")
+            fleet_stop("teleop_joy")
         if cmd is not None:
             out = Twist()
             out.linear.x, out.angular.z = cmd

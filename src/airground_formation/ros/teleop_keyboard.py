@@ -5,6 +5,8 @@ import rospy
 from geometry_msgs.msg import Twist
 
 from airground_formation.ros import params
+from airground_formation.ros.start_stop import fleet_stop
+from airground_formation.ros.wiring import fatal
 
 
 def main() -> None:
@@ -25,12 +27,12 @@ def main() -> None:
                               key_timeout=params.number("key_timeout", 0.5, positive=True))
         rate = params.number("repeat_rate", 10.0, positive=True)
     except ValueError as exc:
-        params.fatal("teleop_keyboard", exc)
+        fatal("teleop_keyboard", exc)
     topic = params.param("topic", "/jammer/cmd_vel")
     pub = rospy.Publisher(topic, Twist, queue_size=1)
     stdin = sys.stdin
     if not stdin.isatty():
-        params.fatal("teleop_keyboard", RuntimeError("stdin is not a terminal (run it in a terminal, "
+        fatal("teleop_keyboard", RuntimeError("stdin is not a terminal (run it in a terminal, "
                                                "e.g. rosrun, or launch-prefix=\"xterm -e\")"))
     saved = termios.tcgetattr(stdin)
     print(HELP, flush=True)
@@ -54,7 +56,7 @@ def main() -> None:
                         sys.stdout.flush()
                 if core.fleet_stop:
                     core.fleet_stop = False
-                    params.fleet_stop("teleop_keyboard")
+                    fleet_stop("teleop_keyboard")
             if now >= next_pub or ready:
                 v, w = core.command(now)
                 msg = Twist()

@@ -2,7 +2,9 @@
 
 * :mod:`.tracking`     pose intake: stamps, the pose filter, velocity estimation
 * :mod:`.relay`        the mocap relay's per-datagram logic
-* :mod:`.controllers`  the drone and ground controllers' logic
+* :mod:`.drone_control`   the drone controller's logic (the law, the hover, the gated start)
+* :mod:`.ground_control`  the ground controllers' logic (the law with the APF, the guard)
+* :mod:`.schedule`     when a controller steps (its ``~trigger``)
 * :mod:`.monitor`      the formation monitor's logic
 * :mod:`.links`        the socket ends: the mocap receiver and the robots' TCP links
 * :mod:`.protocol`     the wire protocol of docs/protocol.md
