@@ -28,10 +28,8 @@ from airground_formation.study.simulation import make_setup, simulate
 from airground_formation.stub.world import StubConfig, StubWorld
 from airground_formation.synthesis.gains import (gains_file_text,
                                                  load_controller_gains, parse_controller_gains)
-from airground_formation.synthesis.integral import (evaluate_integral_gains,
-                                                    steady_state_errors,
-                                                    synthesize_integral_gains)
-from airground_formation.synthesis.lmi import closed_loop_eigenvalues
+from airground_formation.synthesis.integral import steady_state_errors, synthesize_integral_gains
+from airground_formation.synthesis.lmi import closed_loop_eigenvalues, evaluate_gains
 
 from test_cli_gains import run as run_cli
 
@@ -129,7 +127,7 @@ def test_shipped_integral_file_is_what_the_command_gives(exp_report, pi_gains):
 
 
 def test_evaluating_the_shipped_gains_reports_the_augmented_loop(exp_config, pi_gains):
-    r = evaluate_integral_gains(exp_config, pi_gains)
+    r = evaluate_gains(exp_config, pi_gains)   # K_I: the augmented loop, Q_eI of weight 100
     assert r.stable and r.relative_gap < 1e-4 and len(r.eigenvalues) == 10
 
 

@@ -9,9 +9,10 @@ import yaml
 
 from airground_formation.errors import ConfigError, SynthesisError
 from airground_formation.synthesis.gains import parse_gains_config
-from airground_formation.synthesis.lmi import (closed_loop_eigenvalues, cost_matrices,
-                                           jury_disc_margins, optimal_gain, synthesize_gains,
-                                           worst_case_cost)
+from airground_formation.synthesis.lmi import (closed_loop_eigenvalues, optimal_gain,
+                                               synthesize_gains)
+from airground_formation.synthesis.problem import (cost_matrices, jury_disc_margins,
+                                                   worst_case_cost)
 
 
 @pytest.fixture(scope="module")

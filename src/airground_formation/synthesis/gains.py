@@ -226,6 +226,10 @@ def parse_controller_gains(data: Mapping[str, Any], source: Optional[str] = None
     return _parse_gains(data, model, "", source, "file")
 
 
+#: Default weight w of the integrals in Q_eI (units of Q_e per (m s)^2).
+DEFAULT_INTEGRAL_WEIGHT = 100.0
+
+
 def integral_weights(q_e: np.ndarray, weight: float) -> np.ndarray:
     """Q_e of (18) for the augmented state: blkdiag(Q_e, weight I_2) (the integrals' weight)."""
     if not (np.isfinite(weight) and weight >= 0.0):

@@ -11,10 +11,12 @@ E_A selecting e_Ax, e_Ay. The drone's measurement gains its integrals,
 C_AI = [[C_A, 0], [0, C_I]] (:func:`airground_formation.core.error_system.measurement_drone_integral`),
 so that u_A = K_A z_A + K_I z_I; C_1, C_2 gain zero columns. The cost (18) weights the
 integrals in Q_eI = blkdiag(Q_e, w I_2) (``weight`` w), and the min-max problem (20) with
-its LMI (25) is the paper's on (A_dI, B_dI, C_I, Q_eI): gamma*, then the same rule as
-:mod:`airground_formation.synthesis.lmi` (fastest certified decay among gains within
-cost_tolerance of gamma*, then the smallest gains), K_A per axis with the PD structure (34)
-and K_I acting on each axis's own integral.
+its LMI (25) is the paper's on (A_dI, B_dI, C_I, Q_eI), the one
+:class:`airground_formation.synthesis.problem.SynthesisProblem` (``integral=True``):
+gamma*, then the same rule as :mod:`airground_formation.synthesis.lmi` (fastest certified
+decay among gains within cost_tolerance of gamma*, then the smallest gains), K_A per axis
+with the PD structure (34) and K_I acting on each axis's own integral. Gains with a K_I are
+evaluated by :func:`airground_formation.synthesis.lmi.evaluate_gains`.
 
 The certificate differs for the drone: each axis block (e, de, iota) is 3x3, and the Jury
 conditions of a cubic are not convex in the gains. Each axis is certified instead by a
@@ -29,19 +31,18 @@ a gain whose closed loop is not Schur-stable is never returned.
 """
 
 import time
-from typing import List, Optional, Tuple
+from typing import List, Tuple
 
 import numpy as np
 
 from airground_formation.core import error_system as es
 from airground_formation.errors import SynthesisError
-from airground_formation.synthesis.gains import ControllerGains, GainsConfig, integral_weights
-from airground_formation.synthesis.lmi import (MAX_BISECTION_STEPS, GainReport, _Problem,
-                                               checked_report, closed_loop_eigenvalues, cost_matrices,
-                                               synthesize_gains, worst_case_cost)
-
-#: Default weight w of the integrals in Q_eI (units of Q_e per (m s)^2).
-DEFAULT_INTEGRAL_WEIGHT = 100.0
+from airground_formation.synthesis.gains import (DEFAULT_INTEGRAL_WEIGHT, ControllerGains,
+                                                 GainsConfig)
+from airground_formation.synthesis.lmi import (GainReport, checked_report, evaluate_gains,
+                                               synthesize_gains)
+from airground_formation.synthesis.problem import (MAX_BISECTION_STEPS, SynthesisProblem,
+                                                   worst_case_cost)
 
 #: The input of each drone axis and the axis's states in the augmented state: roll phi
 #: (input 0) on (e_Ay, de_Ay, iota_Ay), pitch theta (input 1) on (e_Ax, de_Ax, iota_Ax).
@@ -51,14 +52,9 @@ INTEGRAL_AXES = ((0, (es.E_AY, es.DE_AY, es.I_AY)), (1, (es.E_AX, es.DE_AX, es.I
 MAX_ROUNDS = 8
 
 
-def _problem(config: GainsConfig, weight: float) -> _Problem:
-    return _Problem(config.model, integral_weights(config.q_e, weight), config.q_u,
-                    config.synthesis.solver, integral=True)
-
-
 def integral_optimal_cost(config: GainsConfig, weight: float = DEFAULT_INTEGRAL_WEIGHT) -> float:
     """gamma* of (25) on the augmented system."""
-    return _problem(config, weight).optimal_cost()
+    return SynthesisProblem.for_config(config, weight).optimal_cost()
 
 
 def split_gain(model, k_a_aug: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
@@ -67,23 +63,7 @@ def split_gain(model, k_a_aug: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
     return np.array(k_a_aug[:, :na]), np.array(k_a_aug[:, na:])
 
 
-def evaluate_integral_gains(config: GainsConfig, gains: ControllerGains,
-                            weight: float = DEFAULT_INTEGRAL_WEIGHT,
-                            gamma_optimal: Optional[float] = None) -> GainReport:
-    """Worst-case cost (Q_eI of ``weight``), gamma* and eigenvalues of the augmented loop."""
-    t0 = time.perf_counter()
-    if gamma_optimal is None:
-        gamma_optimal = integral_optimal_cost(config, weight)
-    model = config.model
-    a_d, b_d = model.discrete_system(True)
-    cost = cost_matrices(a_d, b_d, integral_weights(config.q_e, weight), config.q_u)
-    k = es.block_diag_gain(np.hstack([gains.k_a, gains.integral_gain]), gains.k_1, gains.k_2)
-    return GainReport(gains=gains, gamma=worst_case_cost(cost, k, model.measurement_matrix(True)),
-                      gamma_optimal=gamma_optimal, eigenvalues=closed_loop_eigenvalues(model, k),
-                      timings={"evaluate": time.perf_counter() - t0})
-
-
-def _axis_block(prob: _Problem, k_a_aug, states):
+def _axis_block(prob: SynthesisProblem, k_a_aug, states):
     """The closed-loop block of one drone axis, M = A_dI[S,S] + B_dI[S,:2] K_AI C_AI[:,S]
     (numeric or a cvxpy expression)."""
     idx = list(states)
@@ -100,7 +80,7 @@ def lyapunov_coordinates(m: np.ndarray, radius: float) -> np.ndarray:
     return t
 
 
-def _reference_axes(prob: _Problem, config: GainsConfig) -> List[np.ndarray]:
+def _reference_axes(prob: SynthesisProblem, config: GainsConfig) -> List[np.ndarray]:
     """The axis blocks of the reference gain: the non-integral rule's K_A, and per axis
     the integral gain (on a logarithmic grid, both signs) of smallest spectral radius."""
     pd = synthesize_gains(config).gains.k_a
@@ -131,7 +111,7 @@ def synthesize_integral_gains(config: GainsConfig,
     opts = config.synthesis
     timings = {}
     t0 = time.perf_counter()
-    prob = _problem(config, weight)
+    prob = SynthesisProblem.for_config(config, weight)
     gamma_star = prob.optimal_cost()
     timings["gamma_optimal"] = time.perf_counter() - t0
     gamma_bound = gamma_star * (1.0 + opts.cost_tolerance)
@@ -139,7 +119,7 @@ def synthesize_integral_gains(config: GainsConfig,
     x, basis, k_1, k_2, rho, rho2, base = prob.structured_problem(
         gamma_star * (1.0 + 0.5 * opts.cost_tolerance), axes=INTEGRAL_AXES)
     k_a_expr = sum(x[n] * basis[n] for n in range(len(basis)))
-    objective = cp.Minimize(cp.sum_squares(prob._block_gain(k_a_expr, k_1, k_2)))
+    objective = cp.Minimize(cp.sum_squares(prob.block_gain(k_a_expr, k_1, k_2)))
 
     def build(coords):
         cons = list(base)
@@ -152,7 +132,7 @@ def synthesize_integral_gains(config: GainsConfig,
 
     def feasible(problem, r: float):
         rho.value, rho2.value = r, r * r
-        status = prob._solve(problem, "decay bisection", raise_on_failure=False)
+        status = prob.solve(problem, "decay bisection", raise_on_failure=False)
         if status not in ("optimal", "optimal_inaccurate") or x.value is None:
             return None
         k_a, k1, k2 = prob.gains_from(x, basis, k_1, k_2)
@@ -202,7 +182,7 @@ def synthesize_integral_gains(config: GainsConfig,
     rho_t = min(best_hi + opts.decay_margin, 0.5 * (1.0 + best_hi))
     t2 = time.perf_counter()
     rho.value, rho2.value = rho_t, rho_t * rho_t
-    status = prob._solve(best_problem, "smallest gain")
+    status = prob.solve(best_problem, "smallest gain")
     if status not in ("optimal", "optimal_inaccurate") or x.value is None:
         raise SynthesisError("smallest gain at decay {:.6f}: solver {} returned status {!r}".format(
             rho_t, opts.solver, status))
@@ -211,7 +191,7 @@ def synthesize_integral_gains(config: GainsConfig,
     k_a, k_i = split_gain(config.model, k_a_aug)
     gains = ControllerGains(model=config.model, k_a=k_a, k_1=k1, k_2=k2, source="synthesised",
                             k_i=k_i)
-    report = evaluate_integral_gains(config, gains, weight, gamma_optimal=gamma_star)
+    report = evaluate_gains(config, gains, gamma_optimal=gamma_star, integral_weight=weight)
     return checked_report(report, rho_t, timings, t0, opts)
 
 
