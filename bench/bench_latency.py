@@ -47,7 +47,6 @@ import json
 import math
 import os
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -58,6 +57,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(ROOT, "src"))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from airground_formation.ports import free_port  # noqa: E402
 from bench_stress import Hog  # noqa: E402  (a busy loop pinned to CPU 0, killed on every way out)
 
 BODIES = ("drone", "g1", "g2")
@@ -228,18 +228,6 @@ def others_percent(busy0, busy1, own0, own1, wall):
 
 
 # --- processes ---------------------------------------------------------------------------
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _free_udp_port():
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def log(text):
     print("[bench_latency] " + text, file=sys.stderr, flush=True)
 
@@ -333,20 +321,15 @@ def wait_master(uri, timeout=30.0):
 
 # --- the stub, instrumented ---------------------------------------------------------------
 def make_stub(scenario_name, rate, command_port, mocap_port, natnet_ports, seed):
-    """A StubServer as ``stub`` builds it (NatNet 3.1, 120 Hz, default noise), which logs
-    on time.time(): frames [(stamp, send_wall)], arrivals {body: [(values, wall)]} and the
-    capture-instant map [(sim0, wall0)] of each run()."""
+    """A StubServer as ``stub`` builds it (:func:`airground_formation.stub.build.build_stub`:
+    NatNet 3.1, 120 Hz, default noise), which logs on time.time(): frames [(stamp,
+    send_wall)], arrivals {body: [(values, wall)]} and the capture-instant map [(sim0,
+    wall0)] of each run()."""
     from airground_formation.station import protocol as proto
     from airground_formation.study.scenario import load_scenario
-    from airground_formation.stub.natnet_server import NatNetServer
+    from airground_formation.stub.build import NatNetOptions, StubOptions, build_stub, starts_of
     from airground_formation.stub.server import StubServer
-    from airground_formation.stub.world import StubConfig, StubWorld
-
-    scenario = load_scenario(scenario_name)
-    starts = {"drone": scenario.drone_start, "g1": scenario.g1_start, "g2": scenario.g2_start}
-    world = StubWorld(starts, StubConfig(seed=seed, stream_untracked=True))
-    natnet = NatNetServer(world.bodies, "3.1", host="127.0.0.1", command_port=natnet_ports[0],
-                          data_port=natnet_ports[1], multicast="", up_axis="y")
+    from airground_formation.stub.world import StubConfig
 
     class LoggingStub(StubServer):
         def __init__(self, *a, **k):
@@ -374,8 +357,12 @@ def make_stub(scenario_name, rate, command_port, mocap_port, natnet_ports, seed)
             self.segments.append((self.world.time, time.time()))
             super().run(duration)
 
-    server = LoggingStub(world, host="127.0.0.1", command_port=command_port,
-                         mocap_addr=("127.0.0.1", mocap_port), rate=rate, natnet=natnet)
+    stub = build_stub(StubOptions(starts_of(load_scenario(scenario_name)),
+                                  StubConfig(seed=seed, stream_untracked=True),
+                                  command_port=command_port, mocap_addr=("127.0.0.1", mocap_port),
+                                  rate=rate, natnet=NatNetOptions("3.1", *natnet_ports)),
+                      server_class=LoggingStub)
+    server, natnet = stub.server, stub.natnet
     build, send = natnet.frame, natnet.send
 
     def frame(number, stamp, bodies):
@@ -468,8 +455,8 @@ def run_launch(args, trigger, workdir, env0):
     tag = "{}".format(trigger)
     wd = os.path.join(workdir, tag)
     os.makedirs(wd)
-    master_port, command_port = _free_port(), _free_port()
-    mocap_port, nat_cmd, nat_data = _free_udp_port(), _free_udp_port(), _free_udp_port()
+    master_port, command_port = free_port(), free_port()
+    mocap_port, nat_cmd, nat_data = free_port("udp"), free_port("udp"), free_port("udp")
     uri = "http://127.0.0.1:{}".format(master_port)
     env = dict(env0, ROS_MASTER_URI=uri, ROS_HOME=os.path.join(wd, "ros_home"),
                ROS_IP="127.0.0.1")

@@ -21,7 +21,6 @@ import json
 import math
 import os
 import random
-import socket
 import subprocess
 import sys
 import tempfile
@@ -30,17 +29,13 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "src"))
 
+from airground_formation.ports import free_port  # noqa: E402
+
 SHAPES = ("triangle_top", "line_segment", "triangle_right")
 MOVED = 0.005        # m, a robot held at zero
 DRONE_HOLD = 0.03    # m, the drone held by the law (24) about its start (check_start.py)
 COLLISION = 0.26     # m, 2 d_Safe
 CONTROL_PERIOD = 0.02
-
-
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def read_bag(path):
@@ -98,7 +93,7 @@ def evaluate(start, poses, cmds):
 def run_one(k, shape, delays, rate, extra, workdir, env):
     bag_dir = os.path.join(workdir, "run{}".format(k))
     os.makedirs(bag_dir)
-    port = _free_port()
+    port = free_port()
     env = dict(env, ROS_MASTER_URI="http://127.0.0.1:{}".format(port),
                ROS_HOME=os.path.join(bag_dir, "ros_home"))
     cmd = ["roslaunch", "-p", str(port), "airground_formation", "sim.launch",

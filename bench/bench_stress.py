@@ -45,7 +45,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "src"))
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from bench_live_skew import COLLISION, SHAPES, _free_port, read_bag  # noqa: E402
+from airground_formation.ports import free_port  # noqa: E402
+from bench_live_skew import COLLISION, SHAPES, read_bag  # noqa: E402
 
 TOLERANCE = 0.05       # t_bar within 5 % of the offline study
 STALE_TIMEOUT = 0.1    # s of simulated time, the controllers' default
@@ -71,7 +72,7 @@ def pause_args(start):
 
 def read_monitor(path):
     """The last /formation/error message's t_bar (None: never settled)."""
-    from airground_formation.analysis.live_graph import monitor_t_bar
+    from airground_formation.live.runs import monitor_t_bar
     return monitor_t_bar(path)
 
 
@@ -125,7 +126,7 @@ class Hog:
 def run_one(k, shape, kind, rate, duration, rng, workdir, env, extra=()):
     bag_dir = os.path.join(workdir, "run{}".format(k))
     os.makedirs(bag_dir)
-    port = _free_port()
+    port = free_port()
     ros_home = os.path.join(bag_dir, "ros_home")
     env = dict(env, ROS_MASTER_URI="http://127.0.0.1:{}".format(port), ROS_HOME=ros_home)
     stub_args = []

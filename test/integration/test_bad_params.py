@@ -2,10 +2,11 @@
 an error that names the parameter (and the node), instead of running on a wrong value."""
 
 import os
-import socket
 import subprocess
 
 import pytest
+
+from airground_formation.ports import free_port
 
 LAUNCH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "launch",
                       "one_node.launch")
@@ -39,16 +40,10 @@ CASES = [
 ]
 
 
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.mark.parametrize("node,key,value,message", CASES,
                          ids=["{}-{}".format(c[0], c[1]) for c in CASES])
 def test_bad_parameter_is_named_and_stops_the_node(node, key, value, message, ros_env):
-    port = _free_port()
+    port = free_port()
     env = dict(ros_env, ROS_MASTER_URI="http://127.0.0.1:{}".format(port))
     as_yaml = value.startswith("yaml:")
     proc = subprocess.run(["roslaunch", "-p", str(port), LAUNCH, "type:=" + node, "key:=" + key,

@@ -23,7 +23,7 @@ import subprocess
 
 import pytest
 
-from airground_formation.analysis.live_graph import run_live
+from airground_formation.live.runs import run_live
 from airground_formation.study.scenario import load_scenario
 from airground_formation.study.simulation import make_setup, simulate
 

@@ -13,11 +13,11 @@ import csv
 import io
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
 
+from airground_formation.ports import free_port
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(HERE), "unit"))
@@ -28,12 +28,6 @@ SCENARIO = "exp_triangle_top"
 ROOT = os.path.dirname(os.path.dirname(HERE))
 DEADLINE = 60.0
 WINDOW = 4.0     # s of driven commands compared
-
-
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def forward(left, right):
@@ -64,7 +58,7 @@ def _twists(text):
 
 def test_lab_launch_drives_two_jetbot_drivers(ros_env, tmp_path):
     env = dict(ros_env, PYTHONUNBUFFERED="1")
-    master = _free_port()
+    master = free_port()
     env["ROS_MASTER_URI"] = "http://127.0.0.1:{}".format(master)
     drivers = {b: Driver("--body", b, "--backend", "fake") for b in ("g1", "g2")}
     procs = []

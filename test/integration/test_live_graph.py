@@ -1,4 +1,4 @@
-"""Section 5 on the live graph (analysis/live_graph.py): one real launch of sim.launch,
+"""Section 5 on the live graph (live/runs.py): one real launch of sim.launch,
 recorded and read back. The formation monitor's t-bar (its last /formation/error in the
 same bag) is `analyze`'s on the same poses (the bag's, up to the newest sample the
 monitor had looked at) to a microsecond, however the machine scheduled the monitor; the
@@ -9,7 +9,7 @@ import os
 
 import pytest
 
-from airground_formation.analysis.live_graph import monitor_and_analysis, read_run, run_live
+from airground_formation.live.runs import monitor_and_analysis, read_run, run_live
 from airground_formation.study.scenario import load_scenario
 from airground_formation.study.simulation import make_setup, simulate
 

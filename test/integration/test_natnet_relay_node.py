@@ -20,6 +20,8 @@ import sys
 import threading
 import time
 
+from airground_formation.ports import free_port
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(HERE), "unit"))
 
@@ -28,18 +30,6 @@ from test_natnet import cstr, f32, f64, i32, packet, rb_desc, u16, u32, u64  # n
 V = (3, 1)
 MOTIVE = (0.5, 1.2, -0.3)
 WORLD = (0.5, 0.3, 1.2)
-
-
-def _free_udp_port():
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _free_tcp_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def server_info():
@@ -118,8 +108,8 @@ def _stop(proc):
 
 def test_the_issues_rosrun_command_publishes_the_mapped_converted_pose(ros_env, tmp_path):
     env = dict(ros_env)
-    env["ROS_MASTER_URI"] = "http://127.0.0.1:{}".format(_free_tcp_port())
-    data_port = _free_udp_port()
+    env["ROS_MASTER_URI"] = "http://127.0.0.1:{}".format(free_port())
+    data_port = free_port("udp")
     motive = FakeMotive(data_port)
     procs = []
     try:

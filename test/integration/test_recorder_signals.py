@@ -5,7 +5,6 @@ recovery needed) and readable by rosbags and by the package's own reader."""
 import glob
 import os
 import signal
-import socket
 import subprocess
 import time
 import xmlrpc.client
@@ -13,13 +12,8 @@ import xmlrpc.client
 import pytest
 
 from airground_formation.analysis.bag_analysis import analyze_bag
+from airground_formation.ports import free_port
 from airground_formation.study.scenario import load_scenario
-
-
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _wait(condition, timeout, what):
@@ -47,13 +41,13 @@ def _recorder_pid(master_uri):
 def test_recorder_stopped_by_a_signal_leaves_an_indexed_bag(sig, ros_env, tmp_path):
     bag_dir = tmp_path / "bags"
     bag_dir.mkdir()
-    port = _free_port()
+    port = free_port()
     env = dict(ros_env, ROS_MASTER_URI="http://127.0.0.1:{}".format(port))
     launch = subprocess.Popen(
         ["roslaunch", "-p", str(port), "airground_formation", "sim.launch",
          "scenario:=exp_triangle_top", "rate:=2", "update_frequency:=50", "record:=true",
-         "bag_dir:={}".format(bag_dir), "command_port:={}".format(_free_port()),
-         "mocap_port:={}".format(_free_port())],
+         "bag_dir:={}".format(bag_dir), "command_port:={}".format(free_port()),
+         "mocap_port:={}".format(free_port())],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, universal_newlines=True)
     try:
         def recording():

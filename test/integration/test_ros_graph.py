@@ -10,7 +10,7 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from airground_formation.analysis.bag_analysis import analyze_bag
-from airground_formation.analysis.live_graph import monitor_and_analysis, read_run
+from airground_formation.live.runs import monitor_and_analysis, read_run
 from airground_formation.study.scenario import load_scenario
 from airground_formation.study.simulation import make_setup, simulate
 

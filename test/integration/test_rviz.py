@@ -27,13 +27,14 @@ import re
 import select
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
 
 import pytest
 import yaml
+
+from airground_formation.ports import free_port
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 REPLAY = os.path.join(ROOT, "launch", "replay.launch")
@@ -59,12 +60,6 @@ def need_tools():
                   "xvfb and imagemagick)".format(", ".join(missing)))
         print(reason, file=sys.stderr)
         pytest.skip(reason)
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 # ---------------------------------------------------------------- bag and graph

@@ -25,8 +25,9 @@ import zlib
 from airground_formation.station import protocol as p
 from airground_formation.station.links import MocapReceiver, RobotLink
 from airground_formation.station.tracking import PoseFilter, PoseLimits
-from airground_formation.stub.server import HELLO_TIMEOUT, MAX_CLIENTS, StubServer
-from airground_formation.stub.world import StubConfig, StubWorld
+from airground_formation.station.frame_server import HELLO_TIMEOUT, MAX_CLIENTS
+from airground_formation.stub.build import StubOptions, build_stub
+from airground_formation.stub.world import StubConfig
 
 from waiting import wait_for
 
@@ -40,12 +41,13 @@ def _pause(seconds):
 
 
 
-def _serve(world, rate=1.0):
-    """The stub in a thread, until _shutdown (rate 1: its watchdog counts wall time)."""
-    server = StubServer(world, command_port=0, mocap_addr=("127.0.0.1", 9), rate=rate)
-    thread = threading.Thread(target=server.run, daemon=True)
+def _serve(rate=1.0):
+    """(world, server, thread): the stub of _options in a thread, until _shutdown (rate 1:
+    its watchdog counts wall time)."""
+    stub = build_stub(_options(rate=rate))
+    thread = threading.Thread(target=stub.server.run, daemon=True)
     thread.start()
-    return server, thread
+    return stub.world, stub.server, thread
 
 
 class _SteppedClock:
@@ -62,16 +64,16 @@ class _SteppedClock:
         return self.now
 
 
-def _serve_stepped(world):
-    """The stub in a thread on a _SteppedClock, rate 1, until _shutdown. These tests are not
-    about idle links: the idle timeout is an hour of that clock."""
+def _serve_stepped():
+    """(world, server, thread, clock): the stub of _options in a thread on a _SteppedClock,
+    rate 1, until _shutdown. These tests are not about idle links: the idle timeout is an
+    hour of that clock."""
     clock = _SteppedClock()
-    server = StubServer(world, command_port=0, mocap_addr=("127.0.0.1", 9), rate=1.0,
-                        wall_clock=clock, idle_timeout=3600.0)
-    thread = threading.Thread(target=server.run, daemon=True)
+    stub = build_stub(_options(rate=1.0, wall_clock=clock, idle_timeout=3600.0))
+    thread = threading.Thread(target=stub.server.run, daemon=True)
     thread.start()
     assert clock.read.wait(30.0), "the stub did not start"   # its start: at 0
-    return server, thread, clock
+    return stub.world, stub.server, thread, clock
 
 
 def _shutdown(server, thread):
@@ -86,10 +88,13 @@ def _shutdown(server, thread):
 FILLERS = ["f{}".format(k) for k in range(MAX_CLIENTS)]
 
 
-def _world():
+def _options(**options):
+    """The stub of these tests: G1, G2 and the fillers, no mocap noise, commands on a free
+    port, mocap to the discard port."""
     starts = {"g1": (0.0, 0.0, 0.0), "g2": (1.0, 0.0, 0.0)}
     starts.update({name: (5.0, float(k), 0.0) for k, name in enumerate(FILLERS)})
-    return StubWorld(starts, StubConfig(mocap_noise=0.0, watchdog=WATCHDOG))
+    return StubOptions(starts, StubConfig(mocap_noise=0.0, watchdog=WATCHDOG), command_port=0,
+                       mocap_addr=("127.0.0.1", 9), **options)
 
 
 def _client(port):
@@ -232,8 +237,7 @@ def test_stub_counts_hostile_frames_and_keeps_serving_a_valid_peer():
     CLOCK frame (unexpected from a client: counted apart, and proof that the decoder found
     its way back), then a slow valid TWIST; G2's link keeps commanding G2 meanwhile."""
     rng = random.Random(3)
-    world = _world()
-    server, thread, clock = _serve_stepped(world)
+    world, server, thread, clock = _serve_stepped()
     driver = _Driver(world, "g2", server.port, clock=clock)
     hostile = _client(server.port)
     seqs = iter(range(1, 1000))
@@ -308,8 +312,7 @@ def test_stub_counts_hostile_frames_and_keeps_serving_a_valid_peer():
 
 
 def test_links_without_a_valid_hello_are_closed_after_the_hello_timeout():
-    world = _world()
-    server, thread = _serve(world, rate=4.0)
+    world, server, thread = _serve(rate=4.0)
     try:
         good = _client(server.port)
         good.sendall(p.encode_hello(1, "g1"))
@@ -356,8 +359,7 @@ def _fill_to_max_clients(server, driver):
 def test_clients_beyond_max_clients_are_refused_without_harm():
     """The stub's clock is stepped by G1's driver (_Driver.step): G1's commands never lapse
     in simulated time, so a watchdog stop is harm done by the crowd, not the scheduler."""
-    world = _world()
-    server, thread, clock = _serve_stepped(world)
+    world, server, thread, clock = _serve_stepped()
     driver = _Driver(world, "g1", server.port, clock=clock)
     others, extra = [], []
     try:
@@ -409,8 +411,7 @@ def test_ten_megabytes_of_garbage_on_a_link_keep_its_buffer_bounded():
     served meanwhile, and a valid command after the garbage moves G1."""
     rng = random.Random(11)
     garbage = rng.getrandbits(8 * 10000000).to_bytes(10000000, "little")
-    world = _world()
-    server, thread = _serve(world)
+    world, server, thread = _serve()
     driver = _Driver(world, "g2", server.port)
     flood = _client(server.port)
     flood.settimeout(60.0)
@@ -658,8 +659,7 @@ def test_a_new_link_for_a_body_supersedes_the_old_one():
     """One link drives a body: when the bridge reconnects while its old connection is
     still open at the stub (half-open after a network blip), the new HELLO closes the old
     link, and only the new one commands the robot."""
-    world = _world()
-    server, thread = _serve(world)
+    world, server, thread = _serve()
     old = _client(server.port)
     new = None
     try:
@@ -683,9 +683,8 @@ def test_silent_links_are_closed_but_a_bridge_link_with_nothing_to_say_stays():
     """Links that said HELLO and then fell silent hold no slot for ever: they are closed
     after the idle timeout, freeing the stub for valid peers; a RobotLink with no command
     to send keeps its link alive with KEEPALIVE frames (which do not move the robot)."""
-    world = _world()
-    server = StubServer(world, command_port=0, mocap_addr=("127.0.0.1", 9), rate=1.0,
-                        idle_timeout=0.6)
+    stub = build_stub(_options(rate=1.0, idle_timeout=0.6))
+    world, server = stub.world, stub.server
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     silent = []

@@ -16,7 +16,7 @@ PKG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.a
     __file__)))), "src", "airground_formation")
 
 #: Modules at the package's top level: shared by every layer.
-COMMON = {"errors", "validation", "__init__", "__main__"}
+COMMON = {"errors", "validation", "ports", "__init__", "__main__"}
 
 #: layer -> the package's layers it may import (itself and COMMON always allowed).
 ALLOWED_LAYERS = {
@@ -26,12 +26,13 @@ ALLOWED_LAYERS = {
     "jammer": {"core"},
     "study": {"core", "synthesis", "jammer"},
     "station": {"core", "synthesis", "natnet"},
-    "stub": {"core", "station.protocol", "natnet"},
-    "robot": {"core", "station.protocol"},
+    "stub": {"core", "station.protocol", "station.frame_server", "natnet"},
+    "robot": {"core", "station.protocol", "station.frame_server"},
     "analysis": {"core", "study", "synthesis"},
+    "live": {"study", "analysis"},
     "ros": {"core", "synthesis", "jammer", "study", "station", "natnet", "robot", "msg"},
-    "cli": {"core", "synthesis", "jammer", "study", "station", "stub", "analysis", "natnet",
-            "robot"},
+    "cli": {"core", "synthesis", "jammer", "study", "station", "stub", "analysis", "live",
+            "natnet", "robot"},
 }
 
 #: Outside packages each layer may import besides the standard library (None: any).
@@ -45,6 +46,7 @@ ALLOWED_EXTERNAL = {
     "stub": {"numpy"},
     "robot": {"numpy", "jetbot"},
     "analysis": {"numpy", "lz4", "yaml", "rosbags"},
+    "live": {"rosbags"},
     "ros": None,
     "cli": {"numpy", "yaml"},
 }
@@ -188,6 +190,8 @@ def test_every_layer_states_its_imports_rule():
      "geometry_msgs"),
     ("airground_formation.cli.stub", "from airground_formation.msg import FormationError\n",
      "msg"),
+    ("airground_formation.live.runs", "from airground_formation.stub.server import StubServer\n",
+     "stub"),
     ("airground_formation.validation", "from airground_formation.core import models\n", "core"),
 ])
 def test_the_checker_finds_each_kind_of_breach(module, source, what):

@@ -14,24 +14,17 @@ import pytest
 
 from airground_formation import cli
 from airground_formation import natnet as nn
+from airground_formation.ports import free_port
 from airground_formation.station.natnet_client import NatNetClient
 from airground_formation.station.relay import RelayCore
 from airground_formation.station.tracking import PoseLimits
+from airground_formation.stub.build import NatNetOptions, StubOptions, build_stub
 from airground_formation.stub.natnet_server import RIGID_BODY_IDS, NatNetServer
-from airground_formation.stub.server import StubServer
 from airground_formation.stub.world import StubConfig, StubWorld
 
 VERSIONS = ["3.0", "3.1", "4.0", "4.1", "4.2"]
 GROUP = "239.255.42.99"
 STARTS = {"drone": (0.5, 1.0, 0.0), "g1": (1.0, 2.0, 0.3), "g2": (-1.0, -1.5, -0.2)}
-
-
-def free_udp_port():
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
 
 
 def multicast_on_loopback():
@@ -63,12 +56,12 @@ class Rig:
                  bodies_map=None, **client_kw):
         cfg = config or StubConfig(mocap_noise=0.0, mocap_heading_noise=0.0,
                                    stream_untracked=True)
-        self.world = StubWorld(STARTS, cfg)
-        data_port = free_udp_port()
-        self.natnet = NatNetServer(self.world.bodies, version, command_port=0,
-                                   data_port=data_port, multicast=multicast, up_axis=up_axis)
-        self.server = StubServer(self.world, command_port=0,
-                                 mocap_addr=("127.0.0.1", free_udp_port()), natnet=self.natnet)
+        data_port = free_port("udp")
+        stub = build_stub(StubOptions(
+            STARTS, cfg, command_port=0, mocap_addr=("127.0.0.1", free_port("udp")),
+            natnet=NatNetOptions(version, command_port=0, data_port=data_port,
+                                 multicast=multicast, up_axis=up_axis)))
+        self.world, self.natnet, self.server = stub.world, stub.natnet, stub.server
         self.client = NatNetClient("127.0.0.1", self.natnet.port, data_port, multicast,
                                    up_axis=up_axis, bodies_map=bodies_map,
                                    request_period=0.1, **client_kw)
@@ -227,7 +220,7 @@ def test_garbage_on_both_sides_is_counted_and_the_stream_goes_on():
 
 def test_the_stub_command_port_serves_echo_modeldef_and_is_bounded():
     world = StubWorld(STARTS, StubConfig())
-    server = NatNetServer(world.bodies, "4.1", command_port=0, data_port=free_udp_port())
+    server = NatNetServer(world.bodies, "4.1", command_port=0, data_port=free_port("udp"))
     peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     peer.bind(("127.0.0.1", 0))
     peer.settimeout(1.0)

@@ -156,7 +156,7 @@ def test_live_graph_section_keeps_its_place_and_tabulates_runs():
 
 
 def test_live_runs_launch_arguments():
-    from airground_formation.analysis.live_graph import HOLD, JAMMER_TAIL, launch_args
+    from airground_formation.live.runs import HOLD, JAMMER_TAIL, launch_args
     args = launch_args("cones", 7, 3.0, "/tmp/b", [1, 2, 3, 4])
     assert "stub_args:=--seed 7" in args and "hold_time:={:g}".format(HOLD) in args
     assert "jammer:=true" not in args and "record:=true" in args

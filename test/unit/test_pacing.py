@@ -12,8 +12,9 @@ import pytest
 
 from airground_formation.station.links import RobotLink
 from airground_formation.stub.pacing import DEFAULT_MAX_LAG, Pacer
-from airground_formation.stub.server import IDLE_TIMEOUT, StubServer
-from airground_formation.stub.world import StubConfig, StubWorld
+from airground_formation.stub.build import StubOptions, build_stub
+from airground_formation.stub.server import IDLE_TIMEOUT
+from airground_formation.stub.world import StubConfig
 
 from waiting import wait_for
 
@@ -97,9 +98,10 @@ def test_non_finite_stamps_are_ignored():
 class Served:
     def __init__(self, pacer, rate=4.0, idle_timeout=IDLE_TIMEOUT):
         starts = {"g1": (0.0, 0.0, 0.0), "g2": (1.0, 0.0, 0.0)}
-        self.world = StubWorld(starts, StubConfig(mocap_noise=0.0, watchdog=10.0))
-        self.server = StubServer(self.world, command_port=0, mocap_addr=("127.0.0.1", 9),
-                                 rate=rate, pacer=pacer, idle_timeout=idle_timeout)
+        stub = build_stub(StubOptions(starts, StubConfig(mocap_noise=0.0, watchdog=10.0),
+                                      command_port=0, mocap_addr=("127.0.0.1", 9), rate=rate,
+                                      pacer=pacer, idle_timeout=idle_timeout))
+        self.world, self.server = stub.world, stub.server
         self.thread = threading.Thread(target=self.server.run, daemon=True)
         self.thread.start()
         self.link = RobotLink("g1", "127.0.0.1", self.server.port, min_backoff=0.05,
@@ -221,9 +223,10 @@ def test_a_lock_step_station_on_truncated_stamps_never_stalls_the_world():
     clock_sock.bind(("127.0.0.1", 0))
     clock_sock.settimeout(0.05)
     pacer = Pacer(max_lag=DEFAULT_MAX_LAG, timeout=60.0, bodies=("g1",))
-    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0, watchdog=10.0))
-    server = StubServer(world, command_port=0, mocap_addr=clock_sock.getsockname(), rate=4.0,
-                        pacer=pacer)
+    stub = build_stub(StubOptions({"g1": (0.0, 0.0, 0.0)},
+                                  StubConfig(mocap_noise=0.0, watchdog=10.0), command_port=0,
+                                  mocap_addr=clock_sock.getsockname(), rate=4.0, pacer=pacer))
+    world, server = stub.world, stub.server
     thread = threading.Thread(target=server.run, daemon=True)
     thread.start()
     link = RobotLink("g1", "127.0.0.1", server.port, min_backoff=0.05, max_backoff=0.2)

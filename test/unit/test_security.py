@@ -11,8 +11,7 @@ import pytest
 
 from airground_formation import cli
 from airground_formation.station import links, protocol
-from airground_formation.stub.server import StubServer
-from airground_formation.stub.world import StubConfig, StubWorld
+from airground_formation.stub.build import StubOptions, build_stub
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SOURCES = [os.path.join(d, f) for d in (os.path.join(ROOT, "src", "airground_formation"),)
@@ -67,8 +66,7 @@ def test_the_scan_sees_each_forbidden_thing():
 
 
 def test_servers_bind_loopback_by_default():
-    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig())
-    server = StubServer(world, command_port=0)
+    server = build_stub(StubOptions({"g1": (0.0, 0.0, 0.0)}, command_port=0)).server
     try:
         assert server.listener.getsockname()[0] == "127.0.0.1"
         assert server.mocap_addr[0] == "127.0.0.1"

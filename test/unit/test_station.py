@@ -18,7 +18,7 @@ from airground_formation.station.ground_control import GroundControllerCore
 from airground_formation.station.monitor import FormationMonitorCore
 from airground_formation.station.tracking import (PoseFilter, PoseLimits, VelocityEstimator,
                                                   yaw_from_quaternion)
-from airground_formation.stub.server import StubServer
+from airground_formation.stub.build import StubOptions, build_stub
 from airground_formation.stub.world import StubConfig, StubWorld, quaternion
 
 from waiting import wait_for
@@ -187,11 +187,18 @@ def test_monitor_running_t_bar(setup):
     assert s.t_bar == pytest.approx(4.1) and s.held_for == 0.0
 
 
-def _serve(world, duration):
-    server = StubServer(world, command_port=0, mocap_addr=("127.0.0.1", 9), rate=4.0)
-    thread = threading.Thread(target=server.run, kwargs={"duration": duration})
+def _stub(starts, config=None, **options):
+    """The stub of these tests, built, not yet running: rate 4, commands on a free port,
+    mocap to the discard port, no mocap noise (unless told otherwise)."""
+    options = dict(dict(command_port=0, mocap_addr=("127.0.0.1", 9), rate=4.0), **options)
+    return build_stub(StubOptions(starts, config or StubConfig(mocap_noise=0.0), **options))
+
+
+def _serve(stub, duration):
+    """(server, thread): ``stub`` run in a thread for ``duration`` (None: until stopped)."""
+    thread = threading.Thread(target=stub.server.run, kwargs={"duration": duration})
     thread.start()
-    return server, thread
+    return stub.server, thread
 
 
 
@@ -217,10 +224,11 @@ def test_robot_stops_when_its_commands_stop():
     each watchdog stop is one such lapse (one at the end; more only if the test thread,
     starved, left a gap in its commands)."""
     cfg = StubConfig(mocap_noise=0.0)
-    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, cfg)
+    stub = _stub({"g1": (0.0, 0.0, 0.0)}, cfg)
+    world = stub.world
     g1 = world.unicycles["g1"]
     steps = _record_steps(g1)
-    server, thread = _serve(world, None)
+    server, thread = _serve(stub, None)
     link = RobotLink("g1", "127.0.0.1", server.port)
     try:
         def command():
@@ -252,8 +260,9 @@ def test_stub_survives_bad_links_and_keeps_serving():
     """A link that sends garbage, a TWIST before HELLO and a HELLO for no body is counted and
     dropped; G2's link keeps driving G2 (the stub runs until both are seen, not for a fixed
     time a starved test thread could let pass first)."""
-    world = StubWorld({"g1": (0.0, 0.0, 0.0), "g2": (1.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0))
-    server, thread = _serve(world, None)
+    stub = _stub({"g1": (0.0, 0.0, 0.0), "g2": (1.0, 0.0, 0.0)})
+    world = stub.world
+    server, thread = _serve(stub, None)
     good = RobotLink("g2", "127.0.0.1", server.port)
     bad = socket.create_connection(("127.0.0.1", server.port))
     try:
@@ -278,8 +287,9 @@ def test_stub_survives_bad_links_and_keeps_serving():
 
 def test_commands_before_hello_or_for_unknown_bodies_are_refused():
     """(The stub runs until it has read both links, then 0.5 s of simulated time more.)"""
-    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0))
-    server, thread = _serve(world, None)
+    stub = _stub({"g1": (0.0, 0.0, 0.0)})
+    world = stub.world
+    server, thread = _serve(stub, None)
     a = b = None
     try:
         a = socket.create_connection(("127.0.0.1", server.port))
@@ -341,8 +351,9 @@ def test_link_backs_off_from_a_peer_that_closes_at_once():
 
 
 def test_link_reconnects_after_the_peer_restarts():
-    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0))
-    server, thread = _serve(world, 0.5)
+    stub = _stub({"g1": (0.0, 0.0, 0.0)})
+    world = stub.world
+    server, thread = _serve(stub, 0.5)
     link = RobotLink("g1", "127.0.0.1", server.port, min_backoff=0.05, max_backoff=0.2)
     port = server.port
     while thread.is_alive():
@@ -355,8 +366,8 @@ def test_link_reconnects_after_the_peer_restarts():
         link.send_twist(0.0, 0.1, 0.0)
         threading.Event().wait(0.005)
     assert not link.connected
-    world2 = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig(mocap_noise=0.0))
-    server2 = StubServer(world2, command_port=port, mocap_addr=("127.0.0.1", 9), rate=4.0)
+    stub2 = _stub({"g1": (0.0, 0.0, 0.0)}, command_port=port)
+    world2, server2 = stub2.world, stub2.server
     thread2 = threading.Thread(target=server2.run)
     thread2.start()
 
@@ -462,9 +473,10 @@ def test_mocap_latency_dropout_and_blackout():
 
 def test_mocap_datagrams_reach_the_receiver():
     receiver = MocapReceiver("127.0.0.1", 0)
-    world = StubWorld({"drone": (1.0, 2.0), "g1": (0.0, 0.0, 0.5)},
-                      StubConfig(mocap_noise=0.0, mocap_heading_noise=0.0))
-    server = StubServer(world, command_port=0, mocap_addr=("127.0.0.1", receiver.port), rate=4.0)
+    stub = _stub({"drone": (1.0, 2.0), "g1": (0.0, 0.0, 0.5)},
+                 StubConfig(mocap_noise=0.0, mocap_heading_noise=0.0),
+                 mocap_addr=("127.0.0.1", receiver.port))
+    world, server = stub.world, stub.server
     thread = threading.Thread(target=server.run, kwargs={"duration": 0.5})
     thread.start()
     try:

@@ -10,7 +10,7 @@ import pytest
 
 from airground_formation import cli
 from airground_formation.station.links import RobotLink
-from airground_formation.stub.server import StubServer
+from airground_formation.stub.build import StubOptions, build_stub
 from airground_formation.stub.world import StubConfig, StubWorld, corrupt_pose
 
 
@@ -114,7 +114,15 @@ def test_link_outage_closes_and_refuses_the_link_then_lets_it_back():
     so a starved test thread cannot let the outage pass without a reconnection attempt in
     it. G1's speed is recorded at every physics step by the world's own thread."""
     cfg = StubConfig(mocap_noise=0.0, link_outages=(("g1", 0.3, 0.8),))
-    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, cfg)
+    wall, stub_reads = [0.0], []
+
+    def stub_clock():
+        if not stub_reads:
+            stub_reads.append(wall[0])
+        return wall[0]
+    stub = build_stub(StubOptions({"g1": (0.0, 0.0, 0.0)}, cfg, command_port=0,
+                                  mocap_addr=("127.0.0.1", 9), rate=1.0, wall_clock=stub_clock))
+    world, server = stub.world, stub.server
     g1 = world.unicycles["g1"]
     speeds = []
     step = g1.step
@@ -123,14 +131,6 @@ def test_link_outage_closes_and_refuses_the_link_then_lets_it_back():
         step(dt, now)
         speeds.append((now, g1.v))
     g1.step = recording
-    wall, stub_reads = [0.0], []
-
-    def stub_clock():
-        if not stub_reads:
-            stub_reads.append(wall[0])
-        return wall[0]
-    server = StubServer(world, command_port=0, mocap_addr=("127.0.0.1", 9), rate=1.0,
-                        wall_clock=stub_clock)
     thread = threading.Thread(target=server.run, kwargs={"duration": 1.6})
     thread.start()
     link = RobotLink("g1", "127.0.0.1", server.port, min_backoff=0.05, max_backoff=0.1,
@@ -173,8 +173,9 @@ def test_an_unresolvable_mocap_destination_is_retried_not_fatal(monkeypatch):
         raise socket_module.gaierror(-2, "Name or service not known")
 
     monkeypatch.setattr(stub_module.socket, "getaddrinfo", failing_lookup)
-    world = StubWorld({"g1": (0.0, 0.0, 0.0)}, StubConfig())
-    server = StubServer(world, command_port=0, mocap_addr=("station", 7411), rate=2.0)
+    stub = build_stub(StubOptions({"g1": (0.0, 0.0, 0.0)}, command_port=0,
+                                  mocap_addr=("station", 7411), rate=2.0))
+    world, server = stub.world, stub.server
     try:
         server.run(duration=4.0)   # 2 s of wall time
     finally:

@@ -12,7 +12,7 @@ def _live_runs(args: argparse.Namespace, report):
     """(runs as dicts, why not) of Section 5 on the live graph."""
     import shutil
     import tempfile
-    from airground_formation.analysis.live_graph import LIVE_SCENARIOS, run_campaign
+    from airground_formation.live.runs import LIVE_SCENARIOS, run_campaign
     if args.live_seeds == 0:
         return None, "--live-seeds 0"
     if shutil.which("roslaunch") is None:

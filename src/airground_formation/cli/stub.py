@@ -76,10 +76,10 @@ def run(args: argparse.Namespace) -> int:
     import logging
 
     from airground_formation.cli.common import drone_disturbance_option
-    from airground_formation.stub.natnet_server import NatNetServer
+    from airground_formation.stub.build import NatNetOptions, StubOptions, build_stub, starts_of
     from airground_formation.stub.pacing import Pacer
-    from airground_formation.stub.server import StubServer, install_signal_handlers
-    from airground_formation.stub.world import StubConfig, StubWorld
+    from airground_formation.stub.server import install_signal_handlers
+    from airground_formation.stub.world import StubConfig
     from airground_formation.study.scenario import load_scenario
     logging.basicConfig(level=getattr(logging, args.log_level), format="stub: %(message)s")
     scenario = load_scenario(args.scenario)
@@ -96,9 +96,7 @@ def run(args: argparse.Namespace) -> int:
             raise AirGroundError("{} out of range: {}".format(flag, value))
     if rate_warning(args.rate, args.max_lag > 0):
         print(rate_warning(args.rate, args.max_lag > 0), file=sys.stderr, flush=True)
-    starts = {"drone": scenario.drone_start, "g1": scenario.g1_start, "g2": scenario.g2_start}
-    if scenario.jammer_start is not None:
-        starts["jammer"] = scenario.jammer_start
+    starts = starts_of(scenario)
     for flag, windows in (("--blackout", args.blackout), ("--bad-poses", args.bad_poses),
                           ("--link-outage", args.link_outage)):
         for window in windows:
@@ -122,34 +120,23 @@ def run(args: argparse.Namespace) -> int:
                         drone_wind=drone_disturbance_option("--drone-wind", args.drone_wind,
                                                             scenario.drone_wind),
                         stream_untracked=args.mocap_format == "natnet")
-    world = StubWorld(starts, config)
     pacer = None
     if args.max_lag > 0:
         pacer = Pacer(max_lag=args.max_lag)
-    natnet = None
+    natnet_options = None
     if args.mocap_format == "natnet":
         for flag, port in (("--natnet-command-port", args.natnet_command_port),
                            ("--natnet-data-port", args.natnet_data_port)):
             if not 0 < port <= 65535:
                 raise AirGroundError("{} out of range: {}".format(flag, port))
-        try:
-            natnet = NatNetServer(world.bodies, args.natnet_version, host=args.host,
-                                  command_port=args.natnet_command_port,
-                                  data_port=args.natnet_data_port,
-                                  multicast=args.multicast_group if args.multicast else "",
-                                  up_axis=args.up_axis)
-        except OSError as exc:
-            raise AirGroundError("cannot listen on udp {}:{} (NatNet command port): {}".format(
-                args.host, args.natnet_command_port, exc)) from None
-    try:
-        server = StubServer(world, host=args.host, command_port=args.command_port,
-                            mocap_addr=(args.mocap_host, args.mocap_port), rate=args.rate,
-                            natnet=natnet, pacer=pacer)
-    except OSError as exc:
-        if natnet is not None:
-            natnet.close()
-        raise AirGroundError("cannot listen on {}:{}: {}".format(args.host, args.command_port,
-                                                                exc)) from None
+        natnet_options = NatNetOptions(
+            args.natnet_version, command_port=args.natnet_command_port,
+            data_port=args.natnet_data_port,
+            multicast=args.multicast_group if args.multicast else "", up_axis=args.up_axis)
+    stub = build_stub(StubOptions(starts, config, host=args.host, command_port=args.command_port,
+                                  mocap_addr=(args.mocap_host, args.mocap_port), rate=args.rate,
+                                  natnet=natnet_options, pacer=pacer))
+    world, server, natnet = stub.world, stub.server, stub.natnet
     install_signal_handlers(server)
     natnet_text = "" if natnet is None else (
         " (CLOCK only; NatNet {} on udp {}:{}, frames {} port {}, {} up)".format(

@@ -6,7 +6,9 @@ command types that do not fit the body are counted and dropped. A new HELLO for 
 closes the older link (the bridge reconnecting while the old connection is half-open):
 one link drives the body. A link that has said HELLO and then sends no valid frame for
 IDLE_TIMEOUT is closed as dead. At most MAX_CLIENTS connections; more are refused. Input
-is bounded: 4 kB per read, the :class:`StreamDecoder`'s buffer of 16 frames.
+is bounded: 4 kB per read, the :class:`StreamDecoder`'s buffer of 16 frames. The listener,
+the connections and those timeouts are :mod:`airground_formation.station.frame_server`'s,
+shared with the stub.
 
 :meth:`LinkServer.poll` does the I/O for at most ``timeout`` seconds and returns what
 happened to the *driving* link as :class:`Event` tuples; the driver decides what the
@@ -14,21 +16,17 @@ motors do (nothing here blocks or touches them).
 """
 
 import logging
-import selectors
-import socket
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Dict, List, NamedTuple, Optional, Tuple
 
 from airground_formation.errors import AirGroundError
 from airground_formation.station import protocol as proto
+from airground_formation.station.frame_server import (HELLO_TIMEOUT, IDLE_TIMEOUT, Connection,
+                                                      FrameServer)
 
 LOG = logging.getLogger("airground_formation.robot.link")
 
-HELLO_TIMEOUT = 2.0   # s, as the stub
-IDLE_TIMEOUT = 5.0    # s of wall time without a valid frame on a link that said HELLO
-MAX_CLIENTS = 16
-READ_SIZE = 4096
 #: Undecodable items (garbage runs, bad frames, bad payloads) in a row on the driving
 #: link, with no valid frame between them, after which the driver stops the robot.
 BAD_RUN = 3
@@ -50,20 +48,13 @@ class Event(NamedTuple):
 
 
 @dataclass
-class Conn:
-    sock: socket.socket
-    peer: Tuple[str, int]
-    opened: float
-    decoder: proto.StreamDecoder = field(default_factory=proto.StreamDecoder)
+class Conn(Connection):
     hello: bool = False
-    seq: proto.SequenceTracker = field(default_factory=proto.SequenceTracker)
-    last_frame: float = 0.0
     bad_run: int = 0
-    closed: bool = False
 
     @property
-    def name(self) -> str:
-        return "{}:{}".format(*self.peer)
+    def greeted(self) -> bool:
+        return self.hello
 
 
 @dataclass
@@ -96,8 +87,12 @@ def parse_listen(text: str) -> Tuple[str, int]:
     return host, number
 
 
-class LinkServer:
-    """The listener and its connections for one body."""
+class LinkServer(FrameServer):
+    """The listener and its connections for one body (the socket work is
+    :class:`~airground_formation.station.frame_server.FrameServer`'s)."""
+
+    connection_class = Conn
+    log = LOG
 
     def __init__(self, body: str, commands: Dict[proto.FrameType, Callable],
                  host: str = "127.0.0.1", port: int = 7410,
@@ -108,95 +103,49 @@ class LinkServer:
                 ", ".join(proto.BODIES), body))
         self.body = body
         self.commands = dict(commands)
-        self.clock = clock
-        self.hello_timeout = hello_timeout
-        self.idle_timeout = idle_timeout
         self.counters = LinkCounters()
-        self.conns = {}  # type: Dict[int, Conn]
         self.active = None  # type: Optional[Conn]
         self._events = []  # type: List[Event]
         self._wrong_body_warned = set()
-        self.selector = selectors.DefaultSelector()
-        self.listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         try:
-            # a restarted driver (systemd) binds again at once, past TIME_WAIT
-            self.listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            self.listener.bind((host, port))
-            self.listener.listen(MAX_CLIENTS)
+            super().__init__(host, port, clock, hello_timeout, idle_timeout)
         except (OSError, OverflowError) as exc:
-            self.listener.close()
             raise AirGroundError("cannot listen on {}:{}: {}".format(host, port, exc)) from None
-        self.listener.setblocking(False)
-        self.address = self.listener.getsockname()[:2]
-        self.selector.register(self.listener, selectors.EVENT_READ, None)
 
     @property
     def peer(self) -> str:
         """The driving link's peer, or '' when there is none."""
         return self.active.name if self.active is not None else ""
 
-    # --- connections --------------------------------------------------------------------
-    def _accept(self) -> None:
-        while True:
-            try:
-                sock, peer = self.listener.accept()
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError as exc:  # EMFILE and the like: try again on the next pass
-                LOG.warning("accept failed: %s", exc)
-                return
-            if len(self.conns) >= MAX_CLIENTS:
-                self.counters.refused += 1
-                sock.close()
-                continue
-            sock.setblocking(False)
-            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            conn = Conn(sock, peer[:2], self.clock())
-            self.conns[sock.fileno()] = conn
-            self.selector.register(sock, selectors.EVENT_READ, sock.fileno())
-            self.counters.opened += 1
-            LOG.info("connection from %s", conn.name)
+    # --- connections (FrameServer's hooks) ------------------------------------------------
+    def _opened(self, conn: Conn) -> None:
+        self.counters.opened += 1
+        LOG.info("connection from %s", conn.name)
 
-    def _close(self, conn: Conn, why: str) -> None:
-        if conn.closed:
-            return
+    def _refused(self) -> None:
+        self.counters.refused += 1
+
+    def _closed(self, conn: Conn, why: str) -> None:
         LOG.info("closing %s: %s", conn.name, why)
-        try:
-            self.selector.unregister(conn.sock)
-        except (KeyError, ValueError):
-            pass
-        self.conns.pop(conn.sock.fileno(), None)
-        conn.sock.close()
-        conn.closed = True
         self.counters.closed += 1
         if conn is self.active:
             self.active = None
             self._events.append(Event("down", why))
 
-    def _read(self, conn: Conn) -> None:
-        try:
-            data = conn.sock.recv(READ_SIZE)
-        except (BlockingIOError, InterruptedError):
-            return
-        except OSError as exc:
-            self._close(conn, str(exc))
-            return
-        if not data:
-            self._close(conn, "peer closed")
-            return
-        before = conn.decoder.rejected
-        frames = conn.decoder.feed(data)
-        for frame in frames:
-            if conn.closed:
-                break
-            self._handle(conn, frame)
+    def _rejected(self, conn: Conn, count: int) -> None:
         # The decoder does not say where in the chunk its rejections were: counted after
         # the chunk's frames, so that garbage after a command can stop the robot (the
         # safe side) and garbage before it cannot undo it.
         if not conn.closed:
-            self._bad(conn, conn.decoder.rejected - before)
+            self._bad(conn, count)
         else:
-            self.counters.rejected += conn.decoder.rejected - before
+            self.counters.rejected += count
+
+    def _timed_out(self, conn: Conn, kind: str) -> None:
+        if kind == "hello":
+            self.counters.hello_timeouts += 1
+        else:
+            self.counters.idle += 1
 
     def _bad(self, conn: Conn, count: int) -> None:
         if count <= 0:
@@ -253,34 +202,15 @@ class LinkServer:
         conn.last_frame = self.clock()
         self.counters.frames += 1
 
-    def _timeouts(self) -> None:
-        now = self.clock()
-        for conn in list(self.conns.values()):
-            if not conn.hello and now - conn.opened > self.hello_timeout:
-                self.counters.hello_timeouts += 1
-                self._close(conn, "no HELLO within {} s".format(self.hello_timeout))
-            elif conn.hello and now - conn.last_frame > self.idle_timeout:
-                self.counters.idle += 1
-                self._close(conn, "no valid frame for {} s".format(self.idle_timeout))
-
     # --- the loop's step ----------------------------------------------------------------
     def poll(self, timeout: float) -> List[Event]:
         """Serve the sockets for up to ``timeout`` s (less when something arrives)."""
-        for key, _ in self.selector.select(timeout=max(0.0, timeout)):
-            if key.data is None:
-                self._accept()
-            else:
-                conn = self.conns.get(key.data)
-                if conn is not None:
-                    self._read(conn)
-        self._timeouts()
+        self._serve(timeout)
+        self._expire()
         events, self._events = self._events, []
         return events
 
     def close(self) -> List[Event]:
-        for conn in list(self.conns.values()):
-            self._close(conn, "shutdown")
-        self.selector.close()
-        self.listener.close()
+        super().close()
         events, self._events = self._events, []
         return events

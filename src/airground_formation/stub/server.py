@@ -5,7 +5,9 @@
   (unicycles) or ATTITUDE and DRONE_MODE frames (drone). Bad frames are counted and
   dropped; a link that says nothing valid is closed; other links are unaffected. A new
   HELLO for a body closes the body's older link (one link drives a body); connections
-  beyond MAX_CLIENTS are refused and counted.
+  beyond MAX_CLIENTS are refused and counted. The listener, its connections and their
+  timeouts (HELLO_TIMEOUT, IDLE_TIMEOUT) are :mod:`airground_formation.station.frame_server`'s,
+  shared with the robots' own end (:mod:`airground_formation.robot.link`).
 * UDP (default to 127.0.0.1:7411): one POSE datagram per body per mocap sample (when no
   NatNet server is given) and CLOCK datagrams with the simulated time, which the relay
   publishes as /clock (always, also with NatNet).
@@ -20,39 +22,34 @@ describes the frames.
 """
 
 import logging
-import selectors
 import signal
 import socket
 import time
-from dataclasses import dataclass, field
-from typing import Callable, Dict, Optional, Tuple
+from dataclasses import dataclass
+from typing import Callable, Optional, Tuple
 
 from airground_formation.station import protocol as proto
+from airground_formation.station.frame_server import IDLE_TIMEOUT, Connection, FrameServer
 from airground_formation.stub.pacing import PACE_TOLERANCE, Pacer
 from airground_formation.stub.natnet_server import NatNetServer, group_samples
 from airground_formation.stub.world import StubWorld
 
 LOG = logging.getLogger("airground_formation.stub.server")
 
-HELLO_TIMEOUT = 2.0
-#: s of wall time without a valid frame after which a link that said HELLO is closed as
-#: dead or idle (the bridge sends a KEEPALIVE every second when it has nothing to say).
-IDLE_TIMEOUT = 5.0
-MAX_CLIENTS = 16
+#: The default ports: commands (TCP) on the stub's host, mocap and CLOCK datagrams (UDP).
+COMMAND_PORT = 7410
+MOCAP_PORT = 7411
 
 
 @dataclass
-class Link:
-    sock: socket.socket
-    peer: Tuple[str, int]
-    opened: float
-    decoder: proto.StreamDecoder = field(default_factory=proto.StreamDecoder)
+class Link(Connection):
     body: Optional[str] = None
-    seq: proto.SequenceTracker = field(default_factory=proto.SequenceTracker)
     frames: int = 0
     bad_payloads: int = 0
-    closed: bool = False
-    last_frame: float = 0.0   # wall time of the last valid frame
+
+    @property
+    def greeted(self) -> bool:
+        return self.body is not None
 
 
 @dataclass
@@ -68,103 +65,70 @@ class ServerCounters:
     outage_closes: int = 0     # links closed or refused by a scheduled link outage
 
 
-class StubServer:
-    """Sockets and pacing around a StubWorld."""
+class StubServer(FrameServer):
+    """Sockets and pacing around a StubWorld (the command links are a
+    :class:`~airground_formation.station.frame_server.FrameServer`)."""
 
-    def __init__(self, world: StubWorld, host: str = "127.0.0.1", command_port: int = 7410,
-                 mocap_addr: Tuple[str, int] = ("127.0.0.1", 7411), rate: float = 1.0,
+    connection_class = Link
+    accept_warning_interval = 5.0
+    log = LOG
+
+    def __init__(self, world: StubWorld, host: str = "127.0.0.1",
+                 command_port: int = COMMAND_PORT,
+                 mocap_addr: Tuple[str, int] = ("127.0.0.1", MOCAP_PORT), rate: float = 1.0,
                  wall_clock: Callable[[], float] = time.monotonic,
                  idle_timeout: float = IDLE_TIMEOUT,
                  natnet: Optional[NatNetServer] = None, pacer: Optional[Pacer] = None) -> None:
         if not rate > 0:
             raise ValueError("rate must be positive, got {!r}".format(rate))
+        super().__init__(host, command_port, wall_clock, idle_timeout=idle_timeout)
         self.world = world
         self.rate = rate
-        self.idle_timeout = idle_timeout
         self.pacer = pacer
         self.mocap_addr = mocap_addr
-        self.clock = wall_clock
-        self.selector = selectors.DefaultSelector()
-        self.listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        self.listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self.listener.bind((host, command_port))
-        self.listener.listen(MAX_CLIENTS)
-        self.listener.setblocking(False)
-        self.port = self.listener.getsockname()[1]
-        self.selector.register(self.listener, selectors.EVENT_READ, None)
         self.natnet = natnet
         if natnet is not None:
-            self.selector.register(natnet.command, selectors.EVENT_READ, "natnet")
+            self.watch(natnet.command, natnet.poll)
         self.udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.links = {}  # type: Dict[int, Link]
         self.counters = ServerCounters()
         self._seq = 0
         self._clock_ticks = 0   # CLOCK datagrams sent; the next is due at ticks / clock_rate
         self._last_pass = 0.0
         self._stop = False
-        self._accept_warned = -1e9
         self._mocap_resolved = None  # type: Optional[Tuple[str, int]]
         self._next_resolve = -1e9
 
     def stop(self, *_args) -> None:
         self._stop = True
 
-    # --- sockets -----------------------------------------------------------------------
-    def _accept(self) -> None:
-        """Accept every pending connection (one pass would leave a burst in the backlog)."""
-        while True:
-            try:
-                sock, peer = self.listener.accept()
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError as exc:  # e.g. EMFILE: try again on the next pass
-                now = self.clock()
-                if now - self._accept_warned > 5.0:
-                    self._accept_warned = now
-                    LOG.warning("accept failed: %s", exc)
-                return
-            if len(self.links) >= MAX_CLIENTS:
-                self.counters.links_refused += 1
-                sock.close()
-                continue
-            sock.setblocking(False)
-            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            self.links[sock.fileno()] = Link(sock, peer, self.clock())
-            self.selector.register(sock, selectors.EVENT_READ, sock.fileno())
-            self.counters.links_opened += 1
-            LOG.info("link from %s:%d", *peer)
+    # --- links (FrameServer's hooks) -------------------------------------------------------
+    def _opened(self, link: Link) -> None:
+        self.counters.links_opened += 1
+        LOG.info("link from %s:%d", *link.peer)
 
-    def _close(self, link: Link, why: str) -> None:
+    def _refused(self) -> None:
+        self.counters.links_refused += 1
+
+    def _closed(self, link: Link, why: str) -> None:
         LOG.info("closing link %s (%s): %s", link.peer, link.body, why)
-        try:
-            self.selector.unregister(link.sock)
-        except (KeyError, ValueError):
-            pass
-        self.links.pop(link.sock.fileno(), None)
         if self.pacer is not None and link.body is not None and not any(
                 o.body == link.body for o in self.links.values()):
             self.pacer.forget(link.body)
-        link.sock.close()
-        link.closed = True
         self.counters.links_closed += 1
 
-    def _read(self, link: Link) -> None:
-        try:
-            data = link.sock.recv(4096)
-        except (BlockingIOError, InterruptedError):
-            return
-        except OSError as exc:
-            self._close(link, str(exc))
-            return
-        if not data:
-            self._close(link, "peer closed")
-            return
-        before = link.decoder.rejected
-        for frame in link.decoder.feed(data):
-            if link.closed:  # closed by one of these frames (a refused HELLO)
-                break
-            self._handle(link, frame)
-        self.counters.frames_rejected += link.decoder.rejected - before
+    def _rejected(self, link: Link, count: int) -> None:
+        self.counters.frames_rejected += count
+
+    def _timed_out(self, link: Link, kind: str) -> None:
+        if kind == "idle":
+            self.counters.links_idle += 1
+
+    def _dropped(self, link: Link) -> bool:
+        if not self.world.link_outage(link.body):
+            return False
+        self.counters.outage_closes += 1
+        self._close(link, "link outage of {}".format(link.body))
+        return True
 
     def _handle(self, link: Link, frame: proto.Frame) -> None:
         world = self.world
@@ -270,27 +234,10 @@ class StubServer:
                     pace_sim, pace_wall = target, wall
             self._last_pass = wall
             wait = (world.time + dt - target) / self.rate
-            for key, _ in self.selector.select(timeout=min(max(0.0, wait), 0.002)):
-                if key.data is None:
-                    self._accept()
-                elif key.data == "natnet":
-                    self.natnet.poll()
-                else:
-                    link = self.links.get(key.data)
-                    if link is not None:
-                        self._read(link)
-            now = self.clock()
+            self._serve(min(max(0.0, wait), 0.002))
             if self.natnet is not None:
                 self.natnet.expire()
-            for link in list(self.links.values()):
-                if link.body is None and now - link.opened > HELLO_TIMEOUT:
-                    self._close(link, "no HELLO within {} s".format(HELLO_TIMEOUT))
-                elif link.body is not None and world.link_outage(link.body):
-                    self.counters.outage_closes += 1
-                    self._close(link, "link outage of {}".format(link.body))
-                elif link.body is not None and now - link.last_frame > self.idle_timeout:
-                    self.counters.links_idle += 1
-                    self._close(link, "no valid frame for {} s".format(self.idle_timeout))
+            self._expire()
             steps = 0
             while world.time + dt <= target + 1e-12 and steps < 50:
                 steps += 1
@@ -305,10 +252,7 @@ class StubServer:
                     self._clock_ticks += 1
 
     def close(self) -> None:
-        for link in list(self.links.values()):
-            self._close(link, "shutdown")
-        self.selector.close()
-        self.listener.close()
+        super().close()
         self.udp.close()
         if self.natnet is not None:
             self.natnet.close()

@@ -256,7 +256,7 @@ def live_graph_section(live_results: Optional[Sequence[Dict[str, object]]] = Non
     """Section 5 on the live graph (stub-backed ROS graph), beside the paper and the
     offline study of the same scenario.
 
-    ``live_results``: one dict per live run (analysis/live_graph.py's ``LiveRun.as_dict``)
+    ``live_results``: one dict per live run (live/runs.py's ``LiveRun.as_dict``)
     with at least ``scenario``, ``seed``, ``t_bar`` (None: not reached), ``t_bar_1``,
     ``t_bar_2``, ``collided`` and ``min_d12``. None: the live runs were not made by this
     ``reproduce`` (``why_missing`` says why); the section says so and keeps its place.

@@ -14,7 +14,6 @@ import math
 import os
 import re
 import shutil
-import socket
 import subprocess
 import time
 from dataclasses import asdict, dataclass
@@ -22,6 +21,7 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from airground_formation.analysis.bag_analysis import analyze_bag
 from airground_formation.errors import AirGroundError
+from airground_formation.ports import free_port
 from airground_formation.study.scenario import load_scenario
 
 #: The scenarios of Section 5: the three shapes, the cones, the cones swapped, the jammer.
@@ -56,13 +56,6 @@ class LiveRun:
 
     def as_dict(self) -> Dict[str, Any]:
         return asdict(self)
-
-
-def free_port() -> int:
-    """A TCP port free on 127.0.0.1 now (the OS's choice)."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def launch_args(scenario: str, seed: int, rate: float, bag_dir: str,
