@@ -47,7 +47,9 @@ def test_recorder_stopped_by_a_signal_leaves_an_indexed_bag(sig, ros_env, tmp_pa
         ["roslaunch", "-p", str(port), "airground_formation", "sim.launch",
          "scenario:=exp_triangle_top", "rate:=2", "update_frequency:=50", "record:=true",
          "bag_dir:={}".format(bag_dir), "command_port:={}".format(free_port()),
-         "mocap_port:={}".format(free_port())],
+         "mocap_port:={}".format(free_port("udp")),
+         "natnet_command_port:={}".format(free_port("udp")),
+         "natnet_data_port:={}".format(free_port("udp"))],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, universal_newlines=True)
     try:
         def recording():

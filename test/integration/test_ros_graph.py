@@ -11,6 +11,7 @@ import pytest
 
 from airground_formation.analysis.bag_analysis import analyze_bag
 from airground_formation.live.runs import monitor_and_analysis, read_run
+from airground_formation.ports import free_port
 from airground_formation.study.scenario import load_scenario
 from airground_formation.study.simulation import make_setup, simulate
 
@@ -48,10 +49,16 @@ def test_recorded_bag_is_complete_and_agrees(ros_env, tmp_path):
     (indexed, not .active), has every topic, and analyses to the monitor's result."""
     bag_dir = tmp_path / "bags"
     bag_dir.mkdir()
-    cmd = ["roslaunch", "airground_formation", "sim.launch", "scenario:=line_segment",
-           "rate:=3", "update_frequency:=50", "record:=true", "bag_dir:={}".format(bag_dir),
-           "hold_time:=2"]
-    proc = subprocess.run(cmd, env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+    # a master and stub ports of its own: another lane's graph may run beside it
+    master = free_port()
+    env = dict(ros_env, ROS_MASTER_URI="http://127.0.0.1:{}".format(master))
+    cmd = ["roslaunch", "-p", str(master), "airground_formation", "sim.launch",
+           "scenario:=line_segment", "rate:=3", "update_frequency:=50", "record:=true",
+           "bag_dir:={}".format(bag_dir), "hold_time:=2",
+           "command_port:={}".format(free_port()), "mocap_port:={}".format(free_port("udp")),
+           "natnet_command_port:={}".format(free_port("udp")),
+           "natnet_data_port:={}".format(free_port("udp"))]
+    proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                           universal_newlines=True, timeout=300)
     assert proc.returncode == 0, proc.stdout[-3000:]
     assert "formation held" in proc.stdout
