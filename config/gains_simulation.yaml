@@ -13,7 +13,7 @@ published:
         [0.0770, 0.0, 1.2440, 0.0]]
   K_1: [[-9.6717, 0.0], [0.0, -9.6717]]
   K_2: [[-15.0765, 0.0], [0.0, -15.0765]]
-# Options of the gain-selection rule (docs in README, "gains").
+# Options of the gain-selection rule (docs/study.md, "Which optimal gain: the selection rule").
 synthesis:
   cost_tolerance: 1.0e-5   # relative slack above gamma* allowed to the chosen gain
   decay_margin: 1.0e-3     # added to the best certified decay rate rho*

@@ -2,7 +2,7 @@
   <!-- The testbed in the lab: the same nodes as sim.launch, without the stub. Poses come
        from Optitrack (through this package's relay, or vrpn_client_ros / natnet_ros_cpp
        publishing /vrpn_client_node/<body>/pose), commands go to the real robots over TCP.
-       Wall-clock time. See README, "Lab use". -->
+       Wall-clock time. See docs/lab.md. -->
   <arg name="scenario" default="triangle_top"/>
   <arg name="mode" default="ideal" doc="ideal or no_apf"/>
   <arg name="gains" default="$(find airground_formation)/config/gains_experiment.yaml"/>

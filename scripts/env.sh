@@ -9,7 +9,7 @@ export PATH="$ROOT/.venv/bin:$PATH"
 export MPLBACKEND=Agg
 # A graph on this machine alone (the master local, neither ROS_IP nor ROS_HOSTNAME set):
 # every node advertises and binds 127.0.0.1, so no other host can reach it. In a lab, set
-# ROS_IP (README, "Lab use") and this does nothing.
+# ROS_IP (docs/lab.md, "Machines, addresses and ports") and this does nothing.
 if [ -z "${ROS_IP:-}" ] && [ -z "${ROS_HOSTNAME:-}" ]; then
   case "${ROS_MASTER_URI:-http://localhost:11311}" in
     http://localhost:*|http://127.0.0.1:*) export ROS_IP=127.0.0.1 ;;

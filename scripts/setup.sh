@@ -20,7 +20,7 @@ case "$os_id:$os_version" in
   *)
     echo "airground_formation: unsupported system '$os_id $os_version'." >&2
     echo "Supported: Debian 12 (ROS 1 from Debian's archive) and Ubuntu 20.04 with ROS Noetic." >&2
-    echo "Elsewhere, use the container in docker/ (see README, 'Docker')." >&2
+    echo "Elsewhere, use the container in docker/ (see docs/docker.md)." >&2
     exit 1 ;;
 esac
 

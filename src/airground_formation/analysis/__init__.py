@@ -5,5 +5,5 @@
 * :mod:`.guard_time`    how long the collision guard acted (the /<role>/guard topics)
 
 Imports rule: ``core``, ``study`` (scenarios), ``synthesis``, ``errors``, ``validation``;
-NumPy, lz4, rosbags (guard_time). Never rospy, and nothing of the station, stub, ros or cli layers.
+NumPy, lz4, rosbags (guard_time). Never rospy, and nothing of the station, stub, live, ros or cli layers.
 """

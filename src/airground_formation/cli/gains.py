@@ -10,7 +10,7 @@ from airground_formation.errors import AirGroundError
 GAINS_EPILOG = """\
 Without --published the LMI (25) (or (36) for drone_measurement z_A_prime) is
 solved and a gain chosen by the rule 'fastest certified decay, then smallest
-gains' (README, section 'gains'); with --published the config's published
+gains' (docs/study.md, 'The gains tool'); with --published the config's published
 gains are evaluated. Either way the report gives the worst-case cost gamma of
 the gains, the optimum gamma*, the closed-loop eigenvalues and the spectral
 radius. With --integral the drone's error state is augmented with the integrals

@@ -1,7 +1,7 @@
 """From a unicycle command (v, omega) to the JetBot's two motor commands.
 
 Differential drive: the wheels sit ``wheel_separation`` apart on one axle, the robot's
-pivot (the point Optitrack tracks, README "Lab use") midway between them. A wheel whose
+pivot (the point Optitrack tracks, docs/lab.md, "The JetBot driver") midway between them. A wheel whose
 rim moves at w m/s turns at w / wheel_radius rad/s; the motor turns it at
 ``wheel_speed`` rad/s at motor command 1.0 (no load, full battery), proportionally below,
 so the motor command of a wheel is ``trim * w / (wheel_radius * wheel_speed)``. The trim

@@ -11,5 +11,7 @@ the executables in ``nodes/`` call these ``main()``. Shared by the nodes:
 * :mod:`.subscriptions`    subscriptions that connect again when rospy lost a publisher
 
 Imports rule: the only layer that imports rospy, the ROS message packages and the
-generated :mod:`airground_formation.msg`; it may import every layer but ``cli``.
+generated :mod:`airground_formation.msg`; it may import ``core``, ``synthesis``,
+``jammer``, ``study``, ``station``, ``natnet`` and ``robot`` (test_layers.py), never ``cli``,
+``stub``, ``analysis`` or ``live``.
 """

@@ -1,6 +1,6 @@
 """Scenario files: start poses, the desired formation, obstacles (config/scenarios/).
 
-Schema (README, "Scenario files")::
+Schema (docs/study.md, "Scenario files")::
 
     name: triangle_top
     duration: 120.0          # s
