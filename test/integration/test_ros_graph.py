@@ -25,11 +25,27 @@ ROSTESTS = ("formation_triangle_top.test", "formation_line_segment.test",
             "jetbot_ros_backend.test")
 
 
+#: The stub's ports a rostest of the graph takes as arguments (sim.launch's).
+STUB_PORTS = (("command_port", "tcp"), ("mocap_port", "udp"), ("natnet_command_port", "udp"),
+              ("natnet_data_port", "udp"))
+
+
+def stub_port_args(root, name):
+    """``port:=N`` arguments with free ports for a rostest whose launch declares the stub's
+    ports (its own master port is rostest's choice): a rostest of another checkout, or of
+    another lane, on the same machine never shares a socket with it."""
+    declared = {a.get("name") for a in ET.parse(os.path.join(root, "test", "rostest", name))
+                .getroot().findall("arg")}
+    return ["{}:={}".format(arg, free_port(kind)) for arg, kind in STUB_PORTS
+            if arg in declared]
+
+
 @pytest.mark.parametrize("name", ROSTESTS)
-def test_rostest(name, ros_env, tmp_path):
+def test_rostest(name, root, ros_env, tmp_path):
     results = tmp_path / "results"
     proc = subprocess.run(["rostest", "--results-base-dir", str(results), "airground_formation",
-                           name], env=ros_env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           name] + stub_port_args(root, name), env=ros_env,
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                           universal_newlines=True, timeout=600)
     files = glob.glob(str(results / "**" / "*.xml"), recursive=True)
     tests = failures = 0
@@ -96,15 +112,22 @@ def test_every_rostest_is_listed(root):
 
 
 def test_rostests_use_ports_of_their_own(root):
-    """Each rostest of the graph gives sim.launch its own stub ports, so that two never
-    share a socket (and could run side by side)."""
+    """Each rostest of the graph gives sim.launch its stub ports as arguments of its own
+    (test_rostest passes free ones), whose defaults are its own too, so that two never
+    share a socket (and run side by side however they are started)."""
     seen = {}
     for path in glob.glob(os.path.join(root, "test", "rostest", "*.test")):
-        include = ET.parse(path).getroot().find("include")
+        launch = ET.parse(path).getroot()
+        include = launch.find("include")
         if include is None or not include.get("file", "").endswith("sim.launch"):
             continue
-        ports = {a.get("name"): int(a.get("value")) for a in include.findall("arg")
-                 if a.get("name", "").endswith("_port")}
+        defaults = {a.get("name"): a.get("default") for a in launch.findall("arg")}
+        ports = {}
+        for a in include.findall("arg"):
+            name = a.get("name", "")
+            if name.endswith("_port"):
+                assert a.get("value") == "$(arg {})".format(name), (path, name, a.get("value"))
+                ports[name] = int(defaults[name])
         assert set(ports) == {"command_port", "mocap_port", "natnet_command_port",
                               "natnet_data_port"}, (path, ports)
         for name, port in ports.items():
