@@ -2,7 +2,7 @@
 # 'make test': the whole suite. pytest's exit status is kept as it is, so a run that
 # collects no test (status 5) fails.
 #   - The main suite (Python 3.11 on Debian 12) on pytest-xdist workers: the tests of
-#     test/integration (the ROS graphs) in AIRGROUND_GRAPH_LANES lanes (default 3), each
+#     test/integration (the ROS graphs) in AIRGROUND_GRAPH_LANES lanes (default 2), each
 #     lane on a worker of its own, its graphs one after another (test/conftest.py balances
 #     the lanes on test/integration/durations.json); the unit tests on one more worker and
 #     on every lane's worker once its graphs are done.
@@ -15,7 +15,7 @@ ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 # shellcheck disable=SC1091
 source scripts/env.sh
-lanes=${AIRGROUND_GRAPH_LANES:-3}
+lanes=${AIRGROUND_GRAPH_LANES:-2}
 case "$lanes" in
   ''|*[!0-9]*|0) echo "make test: AIRGROUND_GRAPH_LANES=$lanes: must be an integer >= 1" >&2; exit 2 ;;
 esac
