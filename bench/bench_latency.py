@@ -36,8 +36,13 @@ fail the bench (exit 0 when it ran; 1 when it could not measure, e.g. too few co
 The last line printed is one JSON object (the shipped default, trigger timer, at the top
 level; the pose trigger's figures under "pose_trigger").
 
+The command links are signed as make run's (docs/protocol.md, "Signed frames"): with
+``--key-file FILE``, or a key the bench makes in its work folder; ``--unsigned`` measures
+them without signing.
+
 Usage: python bench/bench_latency.py [--commands 1200] [--rate 1] [--triggers timer,pose]
            [--no-hog] [--no-anchor] [--scenario triangle_top] [--json OUT.json]
+           [--key-file FILE | --unsigned]
 Needs the catkin build (make setup); every port (master, stub, NatNet) is a free one.
 """
 
@@ -320,7 +325,7 @@ def wait_master(uri, timeout=30.0):
 
 
 # --- the stub, instrumented ---------------------------------------------------------------
-def make_stub(scenario_name, rate, command_port, mocap_port, natnet_ports, seed):
+def make_stub(scenario_name, rate, command_port, mocap_port, natnet_ports, seed, auth=None):
     """A StubServer as ``stub`` builds it (:func:`airground_formation.stub.build.build_stub`:
     NatNet 3.1, 120 Hz, default noise), which logs on time.time(): frames [(stamp,
     send_wall)], arrivals {body: [(values, wall)]} and the capture-instant map [(sim0,
@@ -360,7 +365,8 @@ def make_stub(scenario_name, rate, command_port, mocap_port, natnet_ports, seed)
     stub = build_stub(StubOptions(starts_of(load_scenario(scenario_name)),
                                   StubConfig(seed=seed, stream_untracked=True),
                                   command_port=command_port, mocap_addr=("127.0.0.1", mocap_port),
-                                  rate=rate, natnet=NatNetOptions("3.1", *natnet_ports)),
+                                  rate=rate, natnet=NatNetOptions("3.1", *natnet_ports),
+                                  auth=auth),
                       server_class=LoggingStub)
     server, natnet = stub.server, stub.natnet
     build, send = natnet.frame, natnet.send
@@ -463,15 +469,17 @@ def run_launch(args, trigger, workdir, env0):
     group = Group()
     phase_s = args.commands * CONTROL_PERIOD / args.rate * 1.15 + 2.0   # wall s per phase
     try:
+        from airground_formation.station.signing import auth_from
         server = make_stub(args.scenario, args.rate, command_port, mocap_port,
-                           (nat_cmd, nat_data), args.seed)
+                           (nat_cmd, nat_data), args.seed, auth_from(args.key_file))
         launch = group.start(
             ["roslaunch", "-p", str(master_port), "airground_formation", "sim.launch",
              "stub:=false", "publish_steps:=true", "trigger:=" + trigger,
              "scenario:=" + args.scenario, "rate:={}".format(args.rate),
              "command_port:={}".format(server.port), "mocap_port:={}".format(mocap_port),
              "natnet_command_port:={}".format(nat_cmd),
-             "natnet_data_port:={}".format(nat_data), "respawn:=false"],
+             "natnet_data_port:={}".format(nat_data), "respawn:=false",
+             "key_file:=" + (args.key_file or "")],
             env, os.path.join(wd, "roslaunch.log"))
         if not wait_master(uri):
             raise RuntimeError("the master on port {} did not come up".format(master_port))
@@ -647,6 +655,11 @@ def main(argv=None):
                              "a target, as bench_guard and bench_simulate do (default: the "
                              "verdicts are printed and the exit status is 0 once it ran)")
     parser.add_argument("--json", metavar="OUT.json", help="write every figure there")
+    parser.add_argument("--key-file", metavar="FILE",
+                        help="the command links' key (default: a fresh one in the bench's "
+                             "work folder: the links are signed, as make run's)")
+    parser.add_argument("--unsigned", action="store_true",
+                        help="unsigned command links (the figures before signing)")
     args = parser.parse_args(argv)
     triggers = [t for t in args.triggers.split(",") if t]
     if not triggers or any(t not in ("timer", "pose") for t in triggers):
@@ -658,6 +671,15 @@ def main(argv=None):
     env = dict(os.environ)
     results = {}
     with tempfile.TemporaryDirectory(prefix="bench_latency_") as workdir:
+        if args.unsigned:
+            args.key_file = None
+        elif not args.key_file:
+            from airground_formation.station.signing import write_key
+            args.key_file = os.path.join(workdir, "bench.key")
+            write_key(args.key_file)
+        print("bench_latency: command links {}".format(
+            "signed (key {})".format(args.key_file) if args.key_file else "unsigned"),
+            file=sys.stderr)
         for trigger in triggers:
             try:
                 results[trigger] = run_launch(args, trigger, workdir, env)

@@ -33,6 +33,7 @@
   <arg name="guard" default="true" doc="the collision guard on the robots' commands (beyond the paper; docs/safety.md)"/>
   <arg name="auto_start" default="false" doc="false: the operator starts with 'rosservice call /formation/start' once every agent is ready; true: start as soon as they are"/>
   <arg name="stop_drone" default="hover" doc="what the drone does on /formation/stop: hover or land"/>
+  <arg name="key_file" default="" doc="path of the fleet's key file (keygen --out FILE; mode 0600), the one the robots' --key-file reads: the bridge signs every command frame; empty: unsigned links (a warning; robots with a key refuse them). A path, never the key"/>
 
   <param name="/use_sim_time" value="false"/>
 
@@ -104,6 +105,7 @@
     <param name="peers/g2" value="$(arg g2_peer)"/>
     <param name="peers/jammer" value="$(arg jammer_peer)"/>
     <param name="stop_drone" value="$(arg stop_drone)"/>
+    <param name="key_file" value="$(arg key_file)"/>
   </node>
 
   <node if="$(arg record)" name="recorder" pkg="rosbag" type="record"

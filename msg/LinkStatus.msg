@@ -7,3 +7,6 @@ uint32 reconnects            # successful connections after the first
 uint32 frames_sent
 uint32 send_failures
 float64 backoff              # s until the next connection attempt when disconnected
+bool signing                 # frames signed and checked (the bridge has a ~key_file)
+uint32 refused               # handshakes refused: the robot's CHALLENGE failed the check (another key)
+uint32 no_challenge          # signed connections whose robot sent no CHALLENGE (no key, or an old driver)

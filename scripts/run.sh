@@ -10,13 +10,20 @@ source scripts/env.sh
 SCENARIO=${SCENARIO:-triangle_top}
 RATE=${RATE:-3}
 mkdir -p bags results
+# The command links are signed (docs/protocol.md, 'Signed frames'): a key of this
+# simulation's own, made once in the ignored folder .keys/ (mode 0600).
+KEY="$ROOT/.keys/sim.key"
+if [ ! -f "$KEY" ]; then
+  mkdir -p "$ROOT/.keys" && chmod 700 "$ROOT/.keys"
+  python -m airground_formation keygen --out "$KEY" | sed 's/^/[run] /'
+fi
 count_bags() { find bags -maxdepth 1 -name "${SCENARIO}_*.bag" | wc -l; }
 before=$(count_bags)
 echo "[run] launching $SCENARIO in simulation (rate x$RATE, /use_sim_time), recording into bags/"
 roslaunch airground_formation sim.launch scenario:="$SCENARIO" rate:="$RATE" record:=true \
-  bag_dir:="$ROOT/bags" hold_time:=3 duration:=120 update_frequency:=50 \
+  bag_dir:="$ROOT/bags" key_file:="$KEY" hold_time:=3 duration:=120 update_frequency:=50 \
   > results/run_roslaunch.log 2>&1 || true
-grep -E "formation_monitor:|stub: stopped" results/run_roslaunch.log | sed 's/^/[run] /' || true
+grep -E "formation_monitor:|stub: stopped|stub: command links" results/run_roslaunch.log | sed 's/^/[run] /' || true
 bag=$(find bags -maxdepth 1 -name "${SCENARIO}_*.bag" -printf '%T@ %p\n' | sort -n | tail -n 1 | cut -d' ' -f2)
 if [ -z "$bag" ] || [ "$(count_bags)" -le "$before" ]; then
   echo "[run] no new bag was recorded; see results/run_roslaunch.log" >&2

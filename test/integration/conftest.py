@@ -20,4 +20,10 @@ def ros_env(tmp_path_factory):
     env = dict(os.environ)
     env["ROS_HOME"] = str(tmp_path_factory.mktemp("ros_home"))
     env.pop("ROS_MASTER_URI", None)
+    # the live graph's command links signed, with a key of the tests' own (sim.launch's
+    # key_file defaults to AIRGROUND_KEY_FILE; docs/protocol.md, 'Signed frames')
+    from airground_formation.station.signing import write_key
+    key = tmp_path_factory.mktemp("key") / "links.key"
+    write_key(str(key))
+    env["AIRGROUND_KEY_FILE"] = str(key)
     return env

@@ -12,6 +12,7 @@ its body's Twists (or the zero of a stop). Waits are on output lines with deadli
 import csv
 import io
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -60,17 +61,21 @@ def test_lab_launch_drives_two_jetbot_drivers(ros_env, tmp_path):
     env = dict(ros_env, PYTHONUNBUFFERED="1")
     master = free_port()
     env["ROS_MASTER_URI"] = "http://127.0.0.1:{}".format(master)
-    drivers = {b: Driver("--body", b, "--backend", "fake") for b in ("g1", "g2")}
+    key = env["AIRGROUND_KEY_FILE"]   # the links signed: the drivers and the bridge share it
+    drivers = {b: Driver("--body", b, "--backend", "fake", "--key-file", key)
+               for b in ("g1", "g2")}
     procs = []
     try:
         stub_log = open(str(tmp_path / "stub.log"), "w")
         procs.append(subprocess.Popen([sys.executable, "-m", "airground_formation", "stub",
-                                       "--scenario", SCENARIO], env=env, stdout=stub_log,
+                                       "--scenario", SCENARIO, "--key-file", key], env=env,
+                                      stdout=stub_log,
                                       stderr=subprocess.STDOUT))
         launch_log = open(str(tmp_path / "launch.log"), "w")
         procs.append(subprocess.Popen(
             ["roslaunch", "-p", str(master), "airground_formation", "lab.launch",
              "scenario:=" + SCENARIO, "auto_start:=true", "multicast_group:=unicast",
+             "key_file:=" + key,
              "g1_peer:=127.0.0.1:{}".format(drivers["g1"].port),
              "g2_peer:=127.0.0.1:{}".format(drivers["g2"].port)],
             env=env, stdout=launch_log, stderr=subprocess.STDOUT))
@@ -122,7 +127,8 @@ def test_lab_launch_drives_two_jetbot_drivers(ros_env, tmp_path):
         assert len(sent) > 100, (body, len(sent), (tmp_path / "launch.log").read_text()[-3000:])
         window = [m for m in lines[body] if starts[body] <= m["t"] < starts[body] + WINDOW]
         moving = [m for m in window if m["left"] != 0.0 or m["right"] != 0.0]
-        assert len(moving) > 0.8 * len(window), (body, len(moving), len(window))
+        assert len(moving) > 0.8 * len(window), (body, len(moving), len(window),
+                                                  [l for l in drivers[body].err if l][-2:])
         # every motor command is the inverse kinematics of a Twist the bridge sent
         unmatched = []
         for m in window:
@@ -130,6 +136,9 @@ def test_lab_launch_drives_two_jetbot_drivers(ros_env, tmp_path):
             if not any(abs(v - sv) <= 1e-9 and abs(w - sw) <= 1e-9 for sv, sw in sent):
                 unmatched.append((m, v, w))
         assert not unmatched, (body, unmatched[:5], sent[:5])
+        # every frame the driver used was signed with the fleet's key, none refused
+        assert any(re.search(r"signed [1-9]\d* accepted, 0 unsigned accepted, refused 0 ", l)
+                   for l in drivers[body].err if l), (body, drivers[body].err[-3:])
         # at the controllers' 50 Hz: the median interval between motor commands is 20 ms
         gaps = sorted(b["t"] - a["t"] for a, b in zip(window, window[1:]))
         median = gaps[len(gaps) // 2]

@@ -58,6 +58,11 @@ def test_rostest(name, root, ros_env, tmp_path):
     summary = "\n".join(line for line in proc.stdout.splitlines()[-60:])
     assert proc.returncode == 0, summary
     assert tests >= 1 and failures == 0, summary
+    if "stub: scenario" in proc.stdout:   # the graph's command links ran signed (ros_env's key)
+        assert "stub: signed link" in proc.stdout, summary
+        counts = re.findall(r"stub: command links: signed (\d+) accepted, (\d+) unsigned "
+                            r"accepted, refused (\d+) ", proc.stdout)
+        assert all(int(n) > 0 and u == "0" and r == "0" for n, u, r in counts), counts
 
 
 def test_recorded_bag_is_complete_and_agrees(ros_env, tmp_path):

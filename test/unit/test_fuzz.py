@@ -40,6 +40,8 @@ UNKNOWN_TYPES = [t for t in range(256) if t not in {int(k) for k in TYPES}]
 NON_FINITE = (math.nan, math.inf, -math.inf)
 PRINTABLE = bytes(range(0x20, 0x7F))
 TO_PRINTABLE = bytes(PRINTABLE[i % len(PRINTABLE)] for i in range(256))  # for bytes.translate
+#: Versions no frame has (2 is a signed frame's: test_signing.py fuzzes those).
+BAD_VERSIONS = [v for v in range(256) if v not in (p.VERSION, p.VERSION_SIGNED)]
 
 
 def _rand_bytes(rng, n):
@@ -124,7 +126,7 @@ def _bad_item(rng, seq):
         return head + _rand_bytes(rng, rng.randint(0, 64))
     if kind == "version":
         return _forge(rng.choice(TYPES), _rand_bytes(rng, rng.randint(0, 40)), seq,
-                      version=rng.choice([v for v in range(256) if v != p.VERSION]))
+                      version=rng.choice(BAD_VERSIONS))
     return _forge(rng.choice(UNKNOWN_TYPES), _rand_bytes(rng, rng.randint(0, 40)), seq)
 
 
@@ -206,6 +208,8 @@ def _datagram_case(rng, i):
         pos = rng.randrange(len(frame))
         data = bytearray(frame)
         data[pos] ^= rng.randint(1, 255)
+        if pos == 2 and data[2] == p.VERSION_SIGNED:
+            data[2] = rng.choice(BAD_VERSIONS)   # not a signed frame's version (2) either
         if pos < 2:
             error = p.BadMagic
         elif pos == 2:
@@ -219,7 +223,7 @@ def _datagram_case(rng, i):
         return bytes(data), error
     if kind == 6:
         return _forge(rng.choice(TYPES), _rand_bytes(rng, rng.randint(0, 40)), seq,
-                      version=rng.choice([v for v in range(256) if v != p.VERSION])), p.BadVersion
+                      version=rng.choice(BAD_VERSIONS)), p.BadVersion
     if kind == 7:
         n = rng.randint(p.MAX_PAYLOAD + 1, 300)
         return _forge(rng.choice(TYPES), _rand_bytes(rng, n), seq), p.BadLength

@@ -50,13 +50,17 @@ def inverse_kinematics(v, omega, separation=SEPARATION, radius=RADIUS, speed=WHE
 class Driver:
     """A driver process whose output lines are collected by two reader threads."""
 
-    def __init__(self, *options, command="jetbot"):
-        env = dict(os.environ, PYTHONPATH=SRC + os.pathsep + os.environ.get("PYTHONPATH", ""),
-                   PYTHONUNBUFFERED="1")
+    def __init__(self, *options, command="jetbot", path=(), extra_env=None, stdin=None):
+        """``path``: directories put before src/ on PYTHONPATH (test/fake_i2c: NVIDIA's
+        jetbot package over a fake I2C bus); ``extra_env``: more environment; ``stdin``:
+        subprocess.PIPE to write to the process."""
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(list(path) + [SRC]) + os.pathsep
+                   + os.environ.get("PYTHONPATH", ""), PYTHONUNBUFFERED="1")
+        env.update(extra_env or {})
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "airground_formation", command, "--listen", "127.0.0.1:0"]
             + list(options), stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
-            universal_newlines=True)
+            universal_newlines=True, stdin=stdin)
         self.out, self.err = [], []
         self._cond = threading.Condition()
         self._threads = [threading.Thread(target=self._reader, args=(s, dest), daemon=True)
@@ -130,8 +134,12 @@ class Driver:
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.wait(timeout=DEADLINE)
-        for stream in (self.proc.stdout, self.proc.stderr):
-            stream.close()
+        for stream in (self.proc.stdin, self.proc.stdout, self.proc.stderr):
+            if stream is not None:
+                try:
+                    stream.close()
+                except OSError:
+                    pass   # stdin: the process is gone (a broken pipe)
 
 
 @pytest.fixture

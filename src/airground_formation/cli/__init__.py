@@ -2,7 +2,9 @@
 
 A thin dispatcher: each command is a module of this package with ``register(sub)``,
 which adds its parser, and ``run(args)``, which does the work and returns the exit
-status (0 success, 2 a user's error, 3 an internal one).
+status (0 success, 2 a user's error, 3 an internal one). An error of the library that
+carries an ``exit_status`` of its own ends with it: the JetBot driver's motor bus failing
+(robot.backends.MotorBusError) is 4, not a user's error.
 """
 
 import argparse
@@ -11,7 +13,8 @@ import sys
 from typing import List, Optional
 
 from airground_formation import __version__
-from airground_formation.cli import analyze, drone_link, gains, jetbot, reproduce, simulate, stub
+from airground_formation.cli import (analyze, drone_link, gains, jetbot, keygen, reproduce,
+                                     simulate, stub)
 from airground_formation.errors import AirGroundError
 
 DESCRIPTION = """\
@@ -20,7 +23,7 @@ airground_formation: formation control of one quadrotor and two unicycles
 Run '%(prog)s COMMAND --help' for the options of a command."""
 
 #: The commands in the order ``--help`` lists them.
-COMMANDS = (gains, simulate, stub, analyze, reproduce, jetbot, drone_link)
+COMMANDS = (gains, simulate, stub, analyze, reproduce, jetbot, drone_link, keygen)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -41,8 +44,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         return args.func(args)
     except AirGroundError as exc:
         print("error: {}".format(exc), file=sys.stderr)
-        return 2
+        return getattr(exc, "exit_status", 2)
     except OSError as exc:
+        # a file or an address of the user's (the JetBot driver's motor bus errors are
+        # handled in the driver, and reach here as MotorBusError, never as OSError)
         print("error: {}".format(exc), file=sys.stderr)
         return 2
     except Exception as exc:  # a bug, not a user error: say so without a traceback

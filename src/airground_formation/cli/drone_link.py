@@ -26,13 +26,16 @@ def run(args: argparse.Namespace) -> int:
     from airground_formation.robot.link import parse_listen
     logging.basicConfig(level=getattr(logging, args.log_level), format="drone-link: %(message)s")
     host, port = parse_listen(args.listen)
-    server = drone_server(host, port)
+    from airground_formation.station.signing import auth_from, describe
+    auth = auth_from(args.key_file, args.insecure)
+    server = drone_server(host, port, auth=auth)
     link = DroneLink(server, FakeDroneBackend(), watchdog=args.watchdog,
                      land_after=args.land_after, tilt_max=args.tilt_max, start=args.start)
     link.install_signal_handlers()
     link.say("drone listening on {}:{}, backend {}, watchdog {:g} s, land after {:g} s, "
              "start {}".format(server.address[0], server.address[1], args.backend,
                                args.watchdog, args.land_after, args.start))
+    link.say(describe(auth))
     link.run()
     return 0
 

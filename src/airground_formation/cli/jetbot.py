@@ -33,8 +33,18 @@ backends:
   jetbot  NVIDIA's jetbot package: Robot().set_motors(left, right)
   ros     geometry_msgs/Twist on --topic (a cmd_vel driver such as Waveshare's jetbot_pro)
 
+motor bus (--backend jetbot): a failed motor write (errno 121, "Remote I/O error", on a
+noisy I2C bus) zeroes the motors, each on its own, and leaves the bus alone for 0.01 s,
+doubled after each failed attempt in a row up to 0.5 s (commands meanwhile are dropped);
+the first command written in full drives again. After 10 failed attempts in a row (at
+least 2.13 s of failing) the driver gives up: it zeroes and releases the motors and exits
+with status 4. The status line counts the bus errors, stops, dropped commands and
+recoveries.
+
 exit status: 0 after SIGINT/SIGTERM, 2 on a bad option, an address it cannot listen on or
-a missing back end."""
+a missing back end, 4 when the motor bus failed: at start, persistently while running
+(the message names the bus and the error), or when the motors could not be zeroed at exit
+(systemd's Restart=on-failure restarts the driver)."""
 
 
 def _positive(text: str) -> float:
@@ -54,6 +64,12 @@ def add_link_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--watchdog", type=_positive, default=0.25, metavar="S",
                         help="s without a command before the safe stop (0.25)")
     parser.add_argument("--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING"))
+    parser.add_argument("--key-file", metavar="FILE",
+                        help="the fleet's key (64 hex digits, mode 0600; 'keygen' writes one): "
+                             "every frame is signed and checked; without it the link is "
+                             "unsigned (a warning)")
+    parser.add_argument("--insecure", action="store_true",
+                        help="with --key-file, accept unsigned frames too (old peers; warned)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -67,7 +83,9 @@ def run(args: argparse.Namespace) -> int:
                              wheel_radius=args.wheel_radius, wheel_speed=args.wheel_speed,
                              trim_left=args.trim_left, trim_right=args.trim_right,
                              v_max=args.v_max, omega_max=args.omega_max)
-    server = unicycle_server(args.body, host, port)
+    from airground_formation.station.signing import auth_from, describe
+    auth = auth_from(args.key_file, args.insecure)
+    server = unicycle_server(args.body, host, port, auth=auth)
     try:
         backend = load_backend(args.backend, geometry, args.body, topic=args.topic)
     except BaseException:
@@ -80,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
                    args.body, server.address[0], server.address[1], args.backend,
                    args.watchdog, geometry.wheel_separation, geometry.wheel_radius,
                    geometry.wheel_speed, geometry.rim_speed))
+    driver.say(describe(auth))
     driver.run()
     return 0
 

@@ -133,9 +133,11 @@ def run(args: argparse.Namespace) -> int:
             args.natnet_version, command_port=args.natnet_command_port,
             data_port=args.natnet_data_port,
             multicast=args.multicast_group if args.multicast else "", up_axis=args.up_axis)
+    from airground_formation.station.signing import auth_from, describe
+    auth = auth_from(args.key_file, args.insecure)
     stub = build_stub(StubOptions(starts, config, host=args.host, command_port=args.command_port,
                                   mocap_addr=(args.mocap_host, args.mocap_port), rate=args.rate,
-                                  natnet=natnet_options, pacer=pacer))
+                                  natnet=natnet_options, pacer=pacer, auth=auth))
     world, server, natnet = stub.world, stub.server, stub.natnet
     install_signal_handlers(server)
     natnet_text = "" if natnet is None else (
@@ -146,6 +148,7 @@ def run(args: argparse.Namespace) -> int:
     print("stub: scenario {}, commands on tcp {}:{}, mocap to udp {}:{}{}, rate x{}".format(
         scenario.name, args.host, server.port, args.mocap_host, args.mocap_port, natnet_text,
         args.rate), flush=True)
+    print("stub: {}".format(describe(auth)), flush=True)
     if any(config.drone_bias) or any(config.drone_wind):
         print("stub: drone trim bias (roll, pitch) = ({:g}, {:g}) rad, wind = ({:g}, {:g}) "
               "m/s^2".format(*(config.drone_bias + config.drone_wind)), flush=True)
@@ -161,6 +164,7 @@ def run(args: argparse.Namespace) -> int:
                   world.mocap.blacked_out, world.mocap.corrupted, world.mocap.paused,
                   world.mocap.held,
                   sum(u.watchdog_stops for u in world.unicycles.values())), flush=True)
+        print("stub: command links: {}".format(auth.counters.summary()), flush=True)
         if pacer is not None:
             print("stub: paced: held back in {} passes, {:.2f} s of wall time standing still "
                   "for the station (--max-lag {:g} s)".format(pacer.holds, pacer.held_wall,
@@ -248,4 +252,9 @@ def register(sub) -> None:
                            "--rate; sim.launch gives 0.04, two control periods")
     stub.add_argument("--seed", type=int, default=0, help="seed of the mocap noise (0)")
     stub.add_argument("--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING"))
+    stub.add_argument("--key-file", metavar="FILE",
+                      help="the fleet's key (64 hex digits, mode 0600; 'keygen' writes one): "
+                           "the command links are signed; without it unsigned (a warning)")
+    stub.add_argument("--insecure", action="store_true",
+                      help="with --key-file, accept unsigned frames too (old peers; warned)")
     stub.set_defaults(func=run)

@@ -8,7 +8,10 @@ one link drives the body. A link that has said HELLO and then sends no valid fra
 IDLE_TIMEOUT is closed as dead. At most MAX_CLIENTS connections; more are refused. Input
 is bounded: 4 kB per read, the :class:`StreamDecoder`'s buffer of 16 frames. The listener,
 the connections and those timeouts are :mod:`airground_formation.station.frame_server`'s,
-shared with the stub.
+shared with the stub. With a key (``auth``) the link is signed: only frames whose
+signature, connection nonce and timestamp check reach :meth:`LinkServer._handle`; the
+others are counted by reason in ``auth.counters`` and close their connection
+(docs/protocol.md, "Signed frames").
 
 :meth:`LinkServer.poll` does the I/O for at most ``timeout`` seconds and returns what
 happened to the *driving* link as :class:`Event` tuples; the driver decides what the
@@ -24,6 +27,7 @@ from airground_formation.errors import AirGroundError
 from airground_formation.station import protocol as proto
 from airground_formation.station.frame_server import (HELLO_TIMEOUT, IDLE_TIMEOUT, Connection,
                                                       FrameServer)
+from airground_formation.station.signing import Auth
 
 LOG = logging.getLogger("airground_formation.robot.link")
 
@@ -97,7 +101,8 @@ class LinkServer(FrameServer):
     def __init__(self, body: str, commands: Dict[proto.FrameType, Callable],
                  host: str = "127.0.0.1", port: int = 7410,
                  clock: Callable[[], float] = time.monotonic,
-                 hello_timeout: float = HELLO_TIMEOUT, idle_timeout: float = IDLE_TIMEOUT) -> None:
+                 hello_timeout: float = HELLO_TIMEOUT, idle_timeout: float = IDLE_TIMEOUT,
+                 auth: Optional[Auth] = None) -> None:
         if body not in proto.BODIES:
             raise AirGroundError("body must be one of {}, got {!r}".format(
                 ", ".join(proto.BODIES), body))
@@ -108,7 +113,7 @@ class LinkServer(FrameServer):
         self._events = []  # type: List[Event]
         self._wrong_body_warned = set()
         try:
-            super().__init__(host, port, clock, hello_timeout, idle_timeout)
+            super().__init__(host, port, clock, hello_timeout, idle_timeout, auth=auth)
         except (OSError, OverflowError) as exc:
             raise AirGroundError("cannot listen on {}:{}: {}".format(host, port, exc)) from None
 

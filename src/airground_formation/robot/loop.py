@@ -89,10 +89,10 @@ class DriverLoop:
         link = "link up from {}".format(self.server.peer) if self.server.peer else "no link"
         self.say("{} {}, {:.1f} commands/s, watchdog stops {}, link-loss stops {}, "
                  "bad-input stops {}; connections {} ({} refused), frames rejected {}, "
-                 "unexpected {}{}".format(
+                 "unexpected {}, {}{}".format(
                      self.server.body, link, rate, self.watchdog_stops, self.link_stops,
                      self.bad_input_stops, c.opened, c.refused, c.rejected, c.unexpected,
-                     self.status_extra()))
+                     self.server.auth.counters.summary(), self.status_extra()))
 
     def _dispatch(self, events: List[Event], now: float) -> None:
         for event in events:
@@ -111,6 +111,7 @@ class DriverLoop:
     def run(self, duration: Optional[float] = None) -> None:
         """Serve until stop() (a signal), or ``duration`` s; the exit action always runs."""
         start = self.clock()
+        failure = None
         try:
             while not self._stop and (duration is None or self.clock() - start < duration):
                 now = self.clock()
@@ -122,11 +123,29 @@ class DriverLoop:
                 if now >= self._next_status:
                     self._next_status = now + STATUS_PERIOD
                     self._status(now)
+        except BaseException as exc:
+            failure = exc
+            raise
         finally:
+            self._finish(failure)
+
+    def _finish(self, failure: Optional[BaseException]) -> None:
+        """The exit: the link closed (its 'down' dispatched), the exit action, the last
+        status line. Every step runs whatever the one before did. An error in them is
+        raised only when nothing ended the loop: an error at exit (the motors' zeroing on
+        a failing bus) must not replace the one that did; it is said instead."""
+        errors = []  # type: List[Exception]
+        for step in (lambda: self._dispatch(self.server.close(), self.clock()), self.on_exit):
             try:
-                self._dispatch(self.server.close(), self.clock())
-            finally:
-                self.on_exit()
-                self._status(self.clock())
-                self.say("stopped{}".format(" on " + self._stop_reason if self._stop_reason
-                                            else ""))
+                step()
+            except Exception as exc:  # noqa: BLE001 - kept, said or raised below
+                errors.append(exc)
+        self._status(self.clock())
+        if failure is not None:
+            for exc in errors:
+                self.say("at exit, after {}: {}".format(type(failure).__name__, exc))
+        self.say("stopped{}".format(" on " + self._stop_reason if self._stop_reason else ""))
+        if errors and failure is None:
+            for exc in errors[1:]:
+                self.say("at exit, also: {}".format(exc))
+            raise errors[0]

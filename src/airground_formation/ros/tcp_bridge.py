@@ -12,7 +12,9 @@ from airground_formation.ros import params
 from airground_formation.ros.start_stop import start_gate
 from airground_formation.ros.subscriptions import WatchedSubscriber, watch_subscriptions
 from airground_formation.ros.wiring import fatal, timer
+from airground_formation.errors import AirGroundError
 from airground_formation.station import protocol
+from airground_formation.station import signing
 from airground_formation.station.links import RobotLink
 from airground_formation.validation import peer_address
 
@@ -34,12 +36,30 @@ def peer_addresses(bodies, host, port):
     return addresses
 
 
-def robot_links(addresses):
-    """{body: RobotLink} to ``addresses``, reconnecting with ~min_backoff..~max_backoff."""
+def link_key():
+    """The key of ~key_file (a path; '': no key, the links unsigned, with a warning); a key
+    file that cannot be used ends the node naming it and why (its mode, its content)."""
+    path = params.param("key_file", "") or ""
+    try:
+        key = signing.load_key(path) if path else None
+    except AirGroundError as exc:
+        fatal(rospy.get_name(), ConfigError("~key_file", str(exc)))
+    if key is None:
+        rospy.logwarn("tcp_bridge: no ~key_file: the command links are unsigned; a robot "
+                      "that has a key refuses them (docs/protocol.md, 'Signed frames')")
+    else:
+        rospy.loginfo("tcp_bridge: command links signed with the key of %s", path)
+    return key
+
+
+def robot_links(addresses, key=None):
+    """{body: RobotLink} to ``addresses``, reconnecting with ~min_backoff..~max_backoff,
+    signed with ``key`` (None: unsigned)."""
     backoff = (params.number("min_backoff", 0.1, positive=True),
                params.number("max_backoff", 2.0, positive=True))
     try:
-        return {b: RobotLink(b, host, port, min_backoff=backoff[0], max_backoff=backoff[1])
+        return {b: RobotLink(b, host, port, min_backoff=backoff[0], max_backoff=backoff[1],
+                             auth=signing.Auth(key))
                 for b, (host, port) in addresses.items()}
     except ValueError as exc:
         fatal(rospy.get_name(), ConfigError("~min_backoff/~max_backoff", str(exc)))
@@ -55,6 +75,7 @@ class Bridge:
         self.stop_drone = stop_drone
         self.locks = {b: threading.Lock() for b in bodies}
         self.was_connected = {b: False for b in bodies}
+        self.refusals = {b: 0 for b in bodies}   # handshakes refused, already logged
         self.status_pubs = {}
         # the stop and the commands, connected again should rospy lose a publisher
         self.watched = []
@@ -122,6 +143,9 @@ class Bridge:
         msg.frames_sent = link.counters.frames_sent
         msg.send_failures = link.counters.send_failures
         msg.backoff = 0.0 if link.connected else link.backoff
+        msg.signing = link.auth.signing
+        msg.refused = link.counters.refused
+        msg.no_challenge = link.counters.no_challenge
         self.status_pubs[body].publish(msg)
 
     def poll(self, _event):
@@ -130,6 +154,13 @@ class Bridge:
         for body, link in self.links.items():
             with self.locks[body]:
                 up = link.poll()
+            refusals = link.counters.refused + link.counters.no_challenge
+            if refusals != self.refusals[body]:
+                if self.refusals[body] == 0:   # the first; later ones are counted (status)
+                    rospy.logwarn("tcp_bridge: %s link to %s:%d: %s", body,
+                                  link.addr[0], link.addr[1], link.last_refusal)
+                self.refusals[body] = refusals
+                self.publish_status(body)
             if up != self.was_connected[body]:
                 (rospy.loginfo if up else rospy.logwarn)("tcp_bridge: %s link %s", body,
                                                          "up" if up else "down")
@@ -144,6 +175,10 @@ class Bridge:
         for body, link in self.links.items():
             with self.locks[body]:  # not while a poll is opening a socket
                 link.close()
+            rospy.loginfo("tcp_bridge: %s link: %s; handshakes refused %d, no CHALLENGE %d; "
+                          "the robot's frames: %s", body,
+                          "signed" if link.auth.signing else "unsigned", link.counters.refused,
+                          link.counters.no_challenge, link.auth.counters.summary())
 
 
 def main() -> None:
@@ -153,7 +188,7 @@ def main() -> None:
     host, port = params.param("host", "127.0.0.1"), params.port("port", 7410)
     bodies = params.bodies(["drone", "g1", "g2"])
     addresses = peer_addresses(bodies, host, port)
-    links = robot_links(addresses)
+    links = robot_links(addresses, link_key())
     stop_drone = params.choice("stop_drone", "hover", ("hover", "land"))
     bridge = Bridge(bodies, links, addresses, stop_drone)
     bridge.subscribe()

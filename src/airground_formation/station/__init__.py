@@ -9,6 +9,7 @@
 * :mod:`.links`        the socket ends: the mocap receiver and the robots' TCP links
 * :mod:`.protocol`     the wire protocol of docs/protocol.md
 * :mod:`.frame_server` the command link's TCP server end, under the stub and the robots' end
+* :mod:`.signing`      the command links' keys, signatures and replay checks
 * :mod:`.natnet_client`  the relay's NatNet client: Motive's stream in, poses out
 
 Imports rule: ``core``, ``synthesis``, ``natnet``, ``errors``, ``validation``; NumPy and the standard

@@ -13,6 +13,13 @@ What a frame does, what a connection holds, what is counted and logged are the
 subclass's: :class:`airground_formation.stub.server.StubServer` (the world behind the
 link) and :class:`airground_formation.robot.link.LinkServer` (one robot's motors).
 Nothing here blocks longer than the timeout given to :meth:`FrameServer._serve`.
+
+Signing (:mod:`~.signing`, docs/protocol.md "Signed frames"): with an ``auth`` that holds a
+key, the server sends each new connection a signed CHALLENGE (a fresh nonce) and hands
+:meth:`FrameServer._handle` only frames whose signature, nonce and timestamp check; any
+frame refused by the check is counted (in ``auth.counters``, by reason, and as rejected
+input in :meth:`FrameServer._rejected`) and closes its connection: a CRC-valid frame with a
+bad signature is never noise, and one try per connection bounds a guesser.
 """
 
 import logging
@@ -20,9 +27,10 @@ import selectors
 import socket
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Dict, Tuple
+from typing import Callable, Dict, Optional, Tuple
 
 from airground_formation.station import protocol as proto
+from airground_formation.station import signing
 
 LOG = logging.getLogger("airground_formation.station.frame_server")
 
@@ -48,6 +56,7 @@ class Connection:
     seq: proto.SequenceTracker = field(default_factory=proto.SequenceTracker)
     last_frame: float = 0.0   # the server's clock at the last valid frame
     closed: bool = False
+    session: Optional[signing.Session] = None   # the connection's signing state
 
     @property
     def greeted(self) -> bool:
@@ -76,8 +85,10 @@ class FrameServer:
 
     def __init__(self, host: str, port: int, clock: Callable[[], float] = time.monotonic,
                  hello_timeout: float = HELLO_TIMEOUT, idle_timeout: float = IDLE_TIMEOUT,
-                 max_clients: int = MAX_CLIENTS) -> None:
+                 max_clients: int = MAX_CLIENTS, auth: Optional[signing.Auth] = None) -> None:
         self.clock = clock
+        #: The key and the --insecure choice of this end; None: unsigned, as before signing.
+        self.auth = auth if auth is not None else signing.Auth()
         self.hello_timeout = hello_timeout
         self.idle_timeout = idle_timeout
         self.max_clients = max_clients
@@ -148,9 +159,16 @@ class FrameServer:
             sock.setblocking(False)
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             conn = self.connection_class(sock, peer[:2], self.clock())
+            conn.session = self.auth.session("server", signing.new_nonce())
             self.links[sock.fileno()] = conn
             self.selector.register(sock, selectors.EVENT_READ, sock.fileno())
             self._opened(conn)
+            if self.auth.signing:
+                try:   # a few dozen bytes on a fresh socket: its buffer is empty
+                    conn.sock.send(conn.session.sign(signing.encode_challenge(
+                        0, conn.session.nonce)))
+                except OSError as exc:
+                    self._close(conn, "cannot send the CHALLENGE: {}".format(exc))
 
     def _close(self, conn: Connection, why: str) -> None:
         if conn.closed:
@@ -176,11 +194,22 @@ class FrameServer:
             self._close(conn, "peer closed")
             return
         before = conn.decoder.rejected
+        refused = 0
         for frame in conn.decoder.feed(data):
             if conn.closed:  # closed by one of these frames (a refused HELLO)
                 break
+            reason = conn.session.check(frame)
+            if reason is not None:
+                refused += 1
+                self.auth.warn_once(reason, "refusing a frame from %s: %s (%s); the "
+                                    "connection is closed; further refusals are counted, "
+                                    "not logged", conn.name, reason.replace("_", " "),
+                                    signing.EXPLAIN[reason])
+                self.log.debug("refused a frame from %s: %s", conn.name, reason)
+                self._close(conn, "frame refused: {}".format(reason.replace("_", " ")))
+                break
             self._handle(conn, frame)
-        self._rejected(conn, conn.decoder.rejected - before)
+        self._rejected(conn, conn.decoder.rejected - before + refused)
 
     def _expire(self) -> None:
         """Close the links past their HELLO or idle timeout (see :meth:`_dropped`)."""

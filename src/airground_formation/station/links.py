@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Callable, List, Optional, Union
 
 from airground_formation.station import protocol as proto
+from airground_formation.station import signing
 
 
 @dataclass
@@ -81,6 +82,8 @@ class LinkCounters:
     send_failures: int = 0
     lookup_failures: int = 0   # connection attempts whose address did not resolve
     keepalives: int = 0        # KEEPALIVE frames sent on idle links
+    no_challenge: int = 0      # signed links whose robot sent no CHALLENGE in time
+    refused: int = 0           # handshakes refused: the robot's frames failed the check
 
 
 class RobotLink:
@@ -93,12 +96,19 @@ class RobotLink:
     back-off doubles from ``min_backoff`` to ``max_backoff`` after each failure and is
     reset only once a link has stayed up for ``stable_after`` seconds, so a peer that
     accepts and then closes at once is not hammered.
+
+    With ``auth`` holding a key (:mod:`.signing`), a new connection first waits (up to
+    ``challenge_timeout`` s) for the robot's signed CHALLENGE, checks it, and then signs
+    every frame with its nonce, the HELLO first; a robot whose CHALLENGE fails the check
+    (another key) or never comes (no key, an old driver) is counted and retried with the
+    back-off. Without a key frames go unsigned, as before signing.
     """
 
     def __init__(self, body: str, host: str, port: int, min_backoff: float = 0.1,
                  max_backoff: float = 2.0, stable_after: float = 1.0,
                  clock: Callable[[], float] = time.monotonic,
-                 keepalive: float = KEEPALIVE_PERIOD) -> None:
+                 keepalive: float = KEEPALIVE_PERIOD, auth: Optional[signing.Auth] = None,
+                 challenge_timeout: float = 2.0) -> None:
         if isinstance(port, bool) or not isinstance(port, int) or not 0 < port <= 65535:
             raise ValueError("port must be 1..65535, got {!r}".format(port))
         if not 0 < min_backoff <= max_backoff:
@@ -121,6 +131,12 @@ class RobotLink:
         self.seq = 0
         self.counters = LinkCounters()
         self.closed = False
+        self.auth = auth if auth is not None else signing.Auth()
+        self.challenge_timeout = challenge_timeout
+        self.session = None  # type: Optional[signing.Session]
+        self._greeting = None  # type: Optional[socket.socket]  # awaiting the CHALLENGE
+        self._decoder = proto.StreamDecoder()
+        self.last_refusal = ""
 
     @property
     def connected(self) -> bool:
@@ -155,6 +171,8 @@ class RobotLink:
                 if self.send(proto.encode_keepalive(self._next_seq(), now), keepalive=True):
                     self.counters.keepalives += 1
             return self.sock is not None
+        if self._greeting is not None:
+            return self._await_challenge(now)
         if self._pending is None:
             if now < self.next_attempt:
                 return False
@@ -182,18 +200,78 @@ class RobotLink:
             if err:
                 raise OSError(err, os.strerror(err))
             sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            sock.send(proto.encode_hello(self._next_seq(), self.body))
         except OSError:
             self._failed(sock)
             return False
+        self._decoder = proto.StreamDecoder()
+        if self.auth.signing:
+            self._greeting, self._attempt_started = sock, now
+            return self._await_challenge(now)
+        return self._greet(sock, self.auth.session("client", b""), now)
+
+    def _greet(self, sock: socket.socket, session: signing.Session, now: float) -> bool:
+        """Say HELLO (signed with the session's nonce when there is a key): the link is up."""
+        try:
+            sock.send(session.sign(proto.encode_hello(self._next_seq(), self.body)))
+        except OSError:
+            self._failed(sock)
+            return False
+        self.session = session
         self.sock = sock
         self.connected_since = now
         self._last_sent = now
         self.counters.connects += 1
         return True
 
+    def _refuse(self, sock: socket.socket, why: str, counted: bool = False) -> bool:
+        self._greeting = None
+        if not counted:
+            self.counters.refused += 1
+        self.last_refusal = why
+        self.auth.warn_once(why, "link of %s to %s:%d: %s", self.body, self.addr[0],
+                            self.addr[1], why)
+        self._failed(sock)
+        return False
+
+    def _await_challenge(self, now: float) -> bool:
+        """Read the robot's CHALLENGE; check it and say HELLO, or give up after the timeout."""
+        sock = self._greeting
+        try:
+            data = sock.recv(4096)
+        except (BlockingIOError, InterruptedError):
+            data = None
+        except OSError:
+            self._greeting = None
+            self._failed(sock)
+            return False
+        if data == b"":
+            self._greeting = None
+            self._failed(sock)
+            return False
+        for frame in self._decoder.feed(data or b""):
+            if frame.type != proto.FrameType.CHALLENGE:
+                return self._refuse(sock, "the robot's first frame is not a CHALLENGE")
+            try:
+                nonce = signing.decode_challenge(frame)
+            except proto.FrameError as exc:
+                return self._refuse(sock, "a bad CHALLENGE: {}".format(exc))
+            session = self.auth.session("client", nonce)
+            reason = session.check(frame)
+            if reason is not None:
+                return self._refuse(sock, "the robot's CHALLENGE is refused: {} ({})".format(
+                    reason.replace("_", " "), signing.EXPLAIN[reason]))
+            self._greeting = None
+            return self._greet(sock, session, now)
+        if now - self._attempt_started > self.challenge_timeout:
+            self.counters.no_challenge += 1
+            return self._refuse(sock, "no CHALLENGE within {:g} s: the robot signs nothing "
+                                "(no --key-file, or a driver older than signing)".format(
+                                    self.challenge_timeout), counted=True)
+        return False
+
     def _drop(self) -> None:
         sock, self.sock, self.connected_since = self.sock, None, None
+        self.session = None
         self._failed(sock)
 
     def send(self, frame: bytes, keepalive: bool = False) -> bool:
@@ -202,6 +280,7 @@ class RobotLink:
         if self.sock is None:
             return False
         try:
+            frame = self.session.sign(frame)
             sent = self.sock.send(frame)
             if sent != len(frame):
                 raise OSError(errno.EAGAIN, "partial send")
@@ -215,13 +294,20 @@ class RobotLink:
         return True
 
     def _check_closed(self) -> None:
-        """Notice a peer that closed the link (a read of 0 bytes); discard what it sent."""
+        """Notice a peer that closed the link (a read of 0 bytes); what it sent is checked
+        (and counted) and otherwise unused: the robots send nothing after the CHALLENGE."""
         try:
             data = self.sock.recv(4096)
         except (BlockingIOError, InterruptedError):
             return
         if data == b"":
             raise OSError(errno.ECONNRESET, "peer closed")
+        for frame in self._decoder.feed(data):
+            reason = self.session.check(frame)
+            if reason is not None:
+                self.auth.warn_once("peer-" + reason, "link of %s to %s:%d: refusing the "
+                                    "robot's frames: %s", self.body, self.addr[0],
+                                    self.addr[1], signing.EXPLAIN[reason])
 
     def send_twist(self, stamp: float, v: float, omega: float) -> bool:
         return self.send(proto.encode_twist(self._next_seq(), proto.Twist(stamp, v, omega)))
@@ -235,8 +321,8 @@ class RobotLink:
     def close(self) -> None:
         """Close for good: a later poll() does not reconnect (a node shutting down)."""
         self.closed = True
-        for sock in (self.sock, self._pending):
+        for sock in (self.sock, self._pending, self._greeting):
             if sock is not None:
                 sock.close()
-        self.sock = self._pending = None
+        self.sock = self._pending = self._greeting = None
 

@@ -11,6 +11,18 @@ Every message is one *frame* (docs/protocol.md)::
     10      N     payload (fixed layout per type, little-endian)
     10+N    4     CRC-32 (zlib) of bytes 2 .. 10+N (version to the end of the payload)
 
+A *signed* frame (version 2, the command links; :mod:`.signing`) has a signature block
+between the payload and the CRC::
+
+    10+N    1     link id
+    11+N    6     timestamp, uint48 little-endian, 10 us units (the sender's wall clock)
+    17+N    1     signature length L (SIG_SIZE, 6; at most MAX_SIG)
+    18+N    L     signature: HMAC-SHA256 truncated to L bytes
+    18+N+L  4     CRC-32 of bytes 2 .. 18+N+L
+
+This module only splits and checks the structure (the CRC covers the block too);
+:mod:`.signing` checks the signature.
+
 UDP carries exactly one frame per datagram (mocap poses, the clock); TCP carries
 a stream of frames (robot commands), which :class:`StreamDecoder` splits,
 resynchronising on the next magic after a bad frame. Both ends validate every
@@ -27,10 +39,18 @@ from typing import List, NamedTuple, Optional, Tuple
 
 MAGIC = b"AG"
 VERSION = 1
+#: The version byte of a signed frame (docs/protocol.md, "Signed frames").
+VERSION_SIGNED = 2
 HEADER = struct.Struct("<2sBBIH")  # magic, version, type, seq, length
 CRC = struct.Struct("<I")
 MAX_PAYLOAD = 128
-MAX_FRAME = HEADER.size + MAX_PAYLOAD + CRC.size
+#: The signature block before its signature: link id, 48-bit timestamp, signature length.
+SIG_HEAD = 8
+#: Bytes of signature a signed frame carries (48 bits, as MAVLink 2), and the most a
+#: frame may declare (a longer one is split and then refused by the signature check).
+SIG_SIZE = 6
+MAX_SIG = 32
+MAX_FRAME = HEADER.size + MAX_PAYLOAD + SIG_HEAD + MAX_SIG + CRC.size
 MAX_NAME = 32
 
 #: Bodies the testbed knows (the mocap names and the robot links).
@@ -43,6 +63,7 @@ class FrameType(enum.IntEnum):
     ATTITUDE = 3     # ground station -> drone: f64 stamp, f64 roll phi, f64 pitch theta (rad)
     DRONE_MODE = 4   # ground station -> drone: f64 stamp, u8 mode (DroneMode)
     KEEPALIVE = 5    # ground station -> robot: f64 stamp (sender's monotonic clock); idle links
+    CHALLENGE = 6    # robot -> ground station, first on a signed link: 16-byte nonce (signing)
     POSE = 16        # mocap -> relay: u8 name length + name, f64 stamp, x, y, z, qx, qy, qz, qw
     CLOCK = 17       # stub -> relay: f64 simulated time (s)
     STATUS = 32      # robot -> ground station: u8 name length + name, u8 state, f64 stamp
@@ -82,10 +103,20 @@ class BadPayload(FrameError):
     pass
 
 
+class Signature(NamedTuple):
+    """The signature block of a signed frame: ``signed`` is the frame's bytes that the
+    signature covers (magic to the signature length byte)."""
+    link_id: int
+    timestamp: int
+    mac: bytes
+    signed: bytes
+
+
 class Frame(NamedTuple):
     type: FrameType
     seq: int
     payload: bytes
+    sig: Optional[Signature] = None   # None: an unsigned (version 1) frame
 
 
 class Pose(NamedTuple):
@@ -142,19 +173,39 @@ def decode(data: bytes) -> Frame:
     return frame
 
 
+def frame_size(data) -> Optional[int]:
+    """The size of the frame that starts ``data`` (its header read), None while too few
+    bytes are there to tell; raises BadVersion or BadLength for a header that cannot be."""
+    if len(data) < HEADER.size:
+        return None
+    version = data[2]
+    length = struct.unpack_from("<H", data, 8)[0]
+    if version not in (VERSION, VERSION_SIGNED):
+        raise BadVersion("version {} is not {} or {}".format(version, VERSION, VERSION_SIGNED))
+    if length > MAX_PAYLOAD:
+        raise BadLength("payload length {} exceeds {}".format(length, MAX_PAYLOAD))
+    end = HEADER.size + length
+    if version == VERSION:
+        return end + CRC.size
+    if len(data) < end + SIG_HEAD:
+        return None
+    sig_len = data[end + SIG_HEAD - 1]
+    if sig_len > MAX_SIG:
+        raise BadLength("signature length {} exceeds {}".format(sig_len, MAX_SIG))
+    return end + SIG_HEAD + sig_len + CRC.size
+
+
 def _decode_prefix(data: bytes) -> Tuple[Frame, int]:
     if len(data) < HEADER.size + CRC.size:
         raise BadLength("{} bytes, shorter than a header and checksum".format(len(data)))
     magic, version, ftype, seq, length = HEADER.unpack_from(data, 0)
     if magic != MAGIC:
         raise BadMagic("magic {!r} is not {!r}".format(magic, MAGIC))
-    if version != VERSION:
-        raise BadVersion("version {} is not {}".format(version, VERSION))
-    if length > MAX_PAYLOAD:
-        raise BadLength("payload length {} exceeds {}".format(length, MAX_PAYLOAD))
-    end = HEADER.size + length
-    if len(data) < end + CRC.size:
-        raise BadLength("frame of {} bytes truncated to {}".format(end + CRC.size, len(data)))
+    size = frame_size(data)
+    if size is None or len(data) < size:
+        raise BadLength("frame of {} bytes truncated to {}".format(
+            size if size is not None else HEADER.size + length + SIG_HEAD, len(data)))
+    end = size - CRC.size
     (crc,) = CRC.unpack_from(data, end)
     if zlib.crc32(data[2:end]) & 0xFFFFFFFF != crc:
         raise BadChecksum("CRC mismatch")
@@ -162,7 +213,14 @@ def _decode_prefix(data: bytes) -> Tuple[Frame, int]:
         kind = FrameType(ftype)
     except ValueError:
         raise UnknownType("frame type {}".format(ftype)) from None
-    return Frame(kind, seq, bytes(data[HEADER.size:end])), end + CRC.size
+    payload_end = HEADER.size + length
+    sig = None
+    if version == VERSION_SIGNED:
+        block = data[payload_end:payload_end + SIG_HEAD - 1]
+        sig = Signature(block[0], int.from_bytes(block[1:7], "little"),
+                        bytes(data[payload_end + SIG_HEAD:end]),
+                        bytes(data[:payload_end + SIG_HEAD]))
+    return Frame(kind, seq, bytes(data[HEADER.size:payload_end]), sig), size
 
 
 class StreamDecoder:
@@ -203,15 +261,13 @@ class StreamDecoder:
             if start > 0:
                 self._reject("{} bytes of garbage".format(start))
                 del self._buf[:start]
-            if len(self._buf) < HEADER.size:
-                break
-            length = struct.unpack_from("<H", self._buf, 8)[0]
-            if length > MAX_PAYLOAD:
-                self._reject("payload length {} exceeds {}".format(length, MAX_PAYLOAD))
+            try:
+                need = frame_size(self._buf)
+            except FrameError as exc:
+                self._reject(str(exc))
                 del self._buf[:2]
                 continue
-            need = HEADER.size + length + CRC.size
-            if len(self._buf) < need:
+            if need is None or len(self._buf) < need:
                 break
             try:
                 frame, used = _decode_prefix(bytes(self._buf[:need]))

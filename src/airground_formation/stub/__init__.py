@@ -8,5 +8,6 @@
 
 Imports rule: ``core``, ``station.protocol`` and ``natnet`` (the wires it speaks),
 ``station.frame_server`` (the command link's server end, shared with the robots' own),
+``station.signing`` (the links' keys and signatures),
 ``errors``, ``validation``; NumPy and the standard library. It is not a ROS node: never rospy.
 """

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Dict, Mapping, Optional, Tuple
 
 from airground_formation.errors import AirGroundError
+from airground_formation.station.signing import Auth
 from airground_formation.stub.natnet_server import NatNetServer
 from airground_formation.stub.pacing import Pacer
 from airground_formation.stub.server import COMMAND_PORT, IDLE_TIMEOUT, MOCAP_PORT, StubServer
@@ -45,6 +46,7 @@ class StubOptions:
     pacer: Optional[Pacer] = None
     idle_timeout: float = IDLE_TIMEOUT
     wall_clock: Callable[[], float] = time.monotonic
+    auth: Optional[Auth] = None     # the command links' key (None: unsigned, no key)
 
 
 @dataclass(frozen=True)
@@ -86,7 +88,7 @@ def build_stub(options: StubOptions, server_class: Callable[..., StubServer] = S
         server = server_class(world, host=options.host, command_port=options.command_port,
                               mocap_addr=options.mocap_addr, rate=options.rate,
                               wall_clock=options.wall_clock, idle_timeout=options.idle_timeout,
-                              natnet=natnet, pacer=options.pacer)
+                              natnet=natnet, pacer=options.pacer, auth=options.auth)
     except BaseException as exc:
         if natnet is not None:
             natnet.close()

@@ -14,6 +14,9 @@
 * NatNet (``natnet``, a :class:`~airground_formation.stub.natnet_server.NatNetServer`):
   Motive's command port and one NAT_FRAMEOFDATA per mocap sample instant instead of the
   POSE datagrams.
+* Signing (``auth``, :mod:`airground_formation.station.signing`): with a key, every command
+  link is signed as a robot's (a CHALLENGE first, then only frames that check); the
+  refusals are counted in ``auth.counters``. The UDP datagrams are not signed.
 
 The loop runs the physics at ``rate`` times real time, held back by a
 :class:`~airground_formation.stub.pacing.Pacer` when one is given and the station lags
@@ -29,6 +32,7 @@ from dataclasses import dataclass
 from typing import Callable, Optional, Tuple
 
 from airground_formation.station import protocol as proto
+from airground_formation.station.signing import Auth
 from airground_formation.station.frame_server import IDLE_TIMEOUT, Connection, FrameServer
 from airground_formation.stub.pacing import PACE_TOLERANCE, Pacer
 from airground_formation.stub.natnet_server import NatNetServer, group_samples
@@ -78,10 +82,11 @@ class StubServer(FrameServer):
                  mocap_addr: Tuple[str, int] = ("127.0.0.1", MOCAP_PORT), rate: float = 1.0,
                  wall_clock: Callable[[], float] = time.monotonic,
                  idle_timeout: float = IDLE_TIMEOUT,
-                 natnet: Optional[NatNetServer] = None, pacer: Optional[Pacer] = None) -> None:
+                 natnet: Optional[NatNetServer] = None, pacer: Optional[Pacer] = None,
+                 auth: Optional[Auth] = None) -> None:
         if not rate > 0:
             raise ValueError("rate must be positive, got {!r}".format(rate))
-        super().__init__(host, command_port, wall_clock, idle_timeout=idle_timeout)
+        super().__init__(host, command_port, wall_clock, idle_timeout=idle_timeout, auth=auth)
         self.world = world
         self.rate = rate
         self.pacer = pacer
