@@ -90,3 +90,48 @@ def test_debian_rosbag_reads_it(run_and_bag):
     g1 = out["first"][POSE_TOPIC.format("g1")]
     assert g1[:2] == pytest.approx(list(res.trajectory[0, 4:6])) and g1[2] == "world"
     assert out["first"][ERROR_TOPIC][0] == pytest.approx(res.errors[0, 0])
+
+
+def _synthetic_run():
+    """A run's series made by arithmetic alone (no simulator, no libm), so that its bag is
+    the same on every machine, NumPy and numba: 3 s at 50 Hz, the headings wrapping past
+    +-pi (interpolate_poses unwraps them), errors settling below epsilon = 0.1 after 1.27 s,
+    the centres within 0.26 m (a collision) for the first 0.6 s."""
+    from airground_formation.study.results import RunResult
+    n = 151
+    times = np.arange(n) * 0.02
+    traj = np.empty((n, 16))
+    for col in range(16):
+        traj[:, col] = 0.1 * (col + 1) * times - 0.003 * col * times ** 2 + 0.25 * col - 1.0
+    for col, speed in ((6, 2.5), (9, -3.0)):
+        traj[:, col] = np.mod(-3.0 + speed * times + np.pi, 2 * np.pi) - np.pi
+    traj[:, 10:12] *= 0.01                                      # attitudes (rad)
+    errors = np.empty((n, 6))
+    for col in range(6):
+        errors[:, col] = (0.3 - 0.02 * col) * (1.0 - times / 3.0) ** 2 * (-1.0) ** col
+    d12 = 0.2 + 0.1 * times
+    return RunResult(None, None, None, None, True, 0.0, 0.2, list(errors[-1]), times=times,
+                     errors=errors, center_distance_12=d12, trajectory=traj)
+
+
+#: sha256 of every (topic, bag time, serialized message) of the synthetic run's bag, in
+#: order, as study/bags.py wrote it with rosbags' message classes and serializer (before
+#: it packed the messages itself): the writer must keep every message byte for byte.
+SYNTHETIC_BAG_SHA256 = "12b8d7700e95828db24f3c2d36b05bedc580ebb1c42c85416b9e935e3dd1ed05"
+
+
+def test_simulated_bag_messages_keep_their_bytes(tmp_path):
+    import hashlib
+    from rosbags.rosbag1 import Reader
+    path = str(tmp_path / "synthetic.bag")
+    counts = write_simulation_bag(path, _synthetic_run(), 0.26, 0.1)
+    assert counts[POSE_TOPIC.format("drone")] == 361 and counts[ERROR_TOPIC] == 151
+    digest = hashlib.sha256()
+    total = 0
+    with Reader(path) as reader:
+        for conn, stamp, raw in reader.messages():
+            digest.update(conn.topic.encode() + b"\0" + str(stamp).encode() + b"\0")
+            digest.update(len(raw).to_bytes(4, "little") + bytes(raw))
+            total += 1
+    assert total == sum(counts.values())
+    assert digest.hexdigest() == SYNTHETIC_BAG_SHA256
