@@ -14,7 +14,7 @@ from airground_formation.study.bags import (pose_stamped, typestore, write_messa
 from airground_formation.study.scenario import load_scenario
 from airground_formation.study.simulation import make_setup, simulate
 
-from test_cli_gains import run
+from test_cli_gains import run, run_main
 
 SC = load_scenario("triangle_top")
 T = SC.target
@@ -231,9 +231,10 @@ def test_cli_json_csv_and_several_bags(sim_bag, root, tmp_path):
                 "min_center_distance_12", "final_errors"):
         assert key in data[0]
     assert os.path.exists(str(tmp_path / "e_1.csv")) and os.path.exists(str(tmp_path / "e_2.csv"))
-    text = run(root, "analyze", path, path, "--scenario", "triangle_top")
+    # the first run above in a fresh process, these through main() in this process
+    text = run_main(root, "analyze", path, path, "--scenario", "triangle_top")
     assert "t_bar_1" in text.stdout.splitlines()[-3]  # the comparison table's header
-    bad = run(root, "analyze", str(tmp_path / "nope.bag"), "--scenario", "triangle_top")
+    bad = run_main(root, "analyze", str(tmp_path / "nope.bag"), "--scenario", "triangle_top")
     assert bad.returncode == 2 and "no such bag" in bad.stderr
 
 

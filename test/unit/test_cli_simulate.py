@@ -1,4 +1,6 @@
-"""simulate and reproduce end to end, as a user runs them."""
+"""simulate and reproduce end to end, as a user runs them: the first run and reproduce in a
+fresh process (``run``), the other command lines through the CLI's main() in this process
+(``run_main``, test_cli_gains.py)."""
 
 import json
 import os
@@ -6,7 +8,7 @@ import os
 import pytest
 import yaml
 
-from test_cli_gains import PNG_MAGIC, run  # noqa: F401 (shared helpers)
+from test_cli_gains import PNG_MAGIC, run, run_main  # noqa: F401 (shared helpers)
 
 
 def test_simulate_json_single_run(root):
@@ -21,8 +23,8 @@ def test_simulate_json_single_run(root):
 
 
 def test_simulate_batch_summary_and_progress(root):
-    proc = run(root, "simulate", "--scenario", "triangle_top", "--mode", "disturbed",
-               "--runs", "60", "--seed", "3", "--json")
+    proc = run_main(root, "simulate", "--scenario", "triangle_top", "--mode", "disturbed",
+                    "--runs", "60", "--seed", "3", "--json")
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout)
     assert [r["seed"] for r in data["runs"]] == list(range(3, 63))
@@ -31,14 +33,14 @@ def test_simulate_batch_summary_and_progress(root):
         assert key in summary
     assert summary["never_settled"] == sum(r["t_bar"] is None for r in data["runs"])
     assert "60/60" in proc.stderr  # the progress bar
-    text = run(root, "simulate", "--scenario", "triangle_top", "--mode", "disturbed",
-               "--runs", "3", "--seed", "3")
+    text = run_main(root, "simulate", "--scenario", "triangle_top", "--mode", "disturbed",
+                    "--runs", "3", "--seed", "3")
     assert text.returncode == 0 and "summary: 3 runs" in text.stdout
 
 
 def test_simulate_writes_bag_and_plot(root, tmp_path):
     bag, png = str(tmp_path / "r.bag"), str(tmp_path / "r.png")
-    proc = run(root, "simulate", "--scenario", "triangle_top", "--bag", bag, "--plot", png)
+    proc = run_main(root, "simulate", "--scenario", "triangle_top", "--bag", bag, "--plot", png)
     assert proc.returncode == 0, proc.stderr
     assert os.path.getsize(bag) > 1000
     with open(png, "rb") as handle:
@@ -47,11 +49,12 @@ def test_simulate_writes_bag_and_plot(root, tmp_path):
 
 def test_simulate_takes_a_gains_file(root, tmp_path):
     gains = str(tmp_path / "g.yaml")
-    assert run(root, "gains", "--config", "config/gains_simulation.yaml", "--out",
-               gains).returncode == 0
-    proc = run(root, "simulate", "--scenario", "triangle_top", "--gains", gains, "--json")
+    assert run_main(root, "gains", "--config", "config/gains_simulation.yaml", "--out",
+                    gains).returncode == 0
+    proc = run_main(root, "simulate", "--scenario", "triangle_top", "--gains", gains, "--json")
     assert proc.returncode == 0, proc.stderr
-    published = json.loads(run(root, "simulate", "--scenario", "triangle_top", "--json").stdout)
+    published = json.loads(run_main(root, "simulate", "--scenario", "triangle_top",
+                                    "--json").stdout)
     assert json.loads(proc.stdout)["t_bar"] != published["t_bar"]
 
 
@@ -63,7 +66,7 @@ def test_simulate_takes_a_gains_file(root, tmp_path):
     (["--scenario", "triangle_top", "--mode", "disturbed", "--variance", "-1"], "variance"),
 ])
 def test_simulate_errors_are_clear(root, args, needle):
-    proc = run(root, "simulate", *args)
+    proc = run_main(root, "simulate", *args)
     assert proc.returncode == 2 and needle in proc.stderr and "Traceback" not in proc.stderr
 
 
@@ -73,7 +76,7 @@ def test_bad_scenario_file_names_the_key(root, tmp_path):
         data = yaml.safe_load(handle)
     data["g1"]["start"] = [0.0, 0.0]
     path.write_text(yaml.safe_dump(data))
-    proc = run(root, "simulate", "--scenario", str(path))
+    proc = run_main(root, "simulate", "--scenario", str(path))
     assert proc.returncode == 2 and "g1.start" in proc.stderr
 
 
@@ -98,15 +101,16 @@ def test_reproduce_writes_the_table(root, tmp_path):
 
 
 def test_simulate_takes_a_noise_reading(root):
-    proc = run(root, "simulate", "--scenario", "triangle_top", "--mode", "disturbed",
-               "--noise-reading", "held:0.1", "--runs", "2")
+    proc = run_main(root, "simulate", "--scenario", "triangle_top", "--mode", "disturbed",
+                    "--noise-reading", "held:0.1", "--runs", "2")
     assert proc.returncode == 0, proc.stderr
     assert "noise held:0.1 (V = 0.1)" in proc.stdout
     for args, needle in ((["--noise-reading", "held:0.03"], "multiple"),
                          (["--noise-reading", "band-limited:0.1,0.1", "--variance", "1"],
                           "drop --variance"),
                          (["--noise-reading", "pink"], "per-step, held:TS")):
-        bad = run(root, "simulate", "--scenario", "triangle_top", "--mode", "disturbed", *args)
+        bad = run_main(root, "simulate", "--scenario", "triangle_top", "--mode", "disturbed",
+                       *args)
         assert bad.returncode == 2 and needle in bad.stderr and "Traceback" not in bad.stderr
-    helptext = run(root, "simulate", "--help").stdout
+    helptext = run_main(root, "simulate", "--help").stdout
     assert "--noise-reading" in helptext and "band-limited:POWER,TS" in helptext

@@ -13,7 +13,7 @@ from airground_formation.core import compiled, guard
 from airground_formation.errors import ConfigError
 from airground_formation.study.scenario import load_scenario, parse_scenario
 from airground_formation.study.simulation import make_setup, simulate
-from test_cli_gains import run  # noqa: F401 (shared helper)
+from test_cli_gains import run_main  # the CLI's main() in this process (shared helper)
 
 V_MAX, W_MAX, DT, GAIN = 0.5, 0.5, 0.02, guard.DEFAULT_GAIN
 SHIPPED = ("triangle_top", "line_segment", "triangle_right", "cones", "cones_swapped", "jammer",
@@ -225,17 +225,17 @@ def test_scenario_keys_are_read():
 
 def test_cli_start_delay_and_guard(root):
     base = ["simulate", "--scenario", "line_segment", "--start-delay", "g1=1.0", "--json"]
-    without = json.loads(run(root, *base).stdout)
+    without = json.loads(run_main(root, *base).stdout)
     assert without["collided"] is True and "guard_active_s" not in without
-    proc = run(root, *(base + ["--guard"]))
+    proc = run_main(root, *(base + ["--guard"]))
     assert proc.returncode == 0, proc.stderr
     with_guard = json.loads(proc.stdout)
     assert with_guard["collided"] is False and with_guard["formation_reached"] is True
     assert with_guard["guard_active_s"] > 0
-    plain = json.loads(run(root, "simulate", "--scenario", "line_segment", "--json",
-                           "--guard").stdout)
+    plain = json.loads(run_main(root, "simulate", "--scenario", "line_segment", "--json",
+                                "--guard").stdout)
     assert plain["guard_active_s"] == 0.0
-    text = run(root, "simulate", "--scenario", "line_segment", "--guard")
+    text = run_main(root, "simulate", "--scenario", "line_segment", "--guard")
     assert text.returncode == 0 and "guard: changed a command during 0.00 s" in text.stdout
 
 
@@ -244,11 +244,12 @@ def test_cli_start_delay_overrides_the_scenario(root, tmp_path):
     data["start_delay"] = {"g1": 1.0}
     path = tmp_path / "late.yaml"
     path.write_text(yaml.safe_dump(data))
-    late = json.loads(run(root, "simulate", "--scenario", str(path), "--json").stdout)
+    late = json.loads(run_main(root, "simulate", "--scenario", str(path), "--json").stdout)
     assert late["collided"] is True
-    fixed = json.loads(run(root, "simulate", "--scenario", str(path), "--start-delay", "g1=0",
-                           "--json").stdout)
-    plain = json.loads(run(root, "simulate", "--scenario", "line_segment", "--json").stdout)
+    fixed = json.loads(run_main(root, "simulate", "--scenario", str(path), "--start-delay",
+                                "g1=0", "--json").stdout)
+    plain = json.loads(run_main(root, "simulate", "--scenario", "line_segment",
+                                "--json").stdout)
     assert fixed == plain
 
 
@@ -259,7 +260,7 @@ def test_cli_start_delay_overrides_the_scenario(root, tmp_path):
     ("g1", "AGENT=SECONDS"),
 ])
 def test_cli_bad_start_delay_is_clear(root, value, needle):
-    proc = run(root, "simulate", "--scenario", "line_segment", "--start-delay", value)
+    proc = run_main(root, "simulate", "--scenario", "line_segment", "--start-delay", value)
     assert proc.returncode == 2 and needle in proc.stderr and "Traceback" not in proc.stderr
 
 

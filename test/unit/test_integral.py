@@ -31,7 +31,7 @@ from airground_formation.synthesis.gains import (gains_file_text,
 from airground_formation.synthesis.integral import steady_state_errors, synthesize_integral_gains
 from airground_formation.synthesis.lmi import closed_loop_eigenvalues, evaluate_gains
 
-from test_cli_gains import run as run_cli
+from test_cli_gains import run_main
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 INTEGRAL_FILE = os.path.join(ROOT, "config", "gains_experiment_integral.yaml")
@@ -150,8 +150,8 @@ def test_gains_files_carry_k_i_and_old_files_keep_loading(pi_gains, tmp_path):
 
 def test_gains_cli_integral_json(root, tmp_path):
     out = str(tmp_path / "pi.yaml")
-    proc = run_cli(root, "gains", "--config", "config/gains_experiment.yaml", "--integral",
-                   "--json", "--out", out)
+    proc = run_main(root, "gains", "--config", "config/gains_experiment.yaml", "--integral",
+                    "--json", "--out", out)
     assert proc.returncode == 0, proc.stderr
     data = json.loads(proc.stdout)
     assert data["stable"] and data["spectral_radius"] < 1.0 and data["certified_decay"]
@@ -159,8 +159,8 @@ def test_gains_cli_integral_json(root, tmp_path):
         assert key in data
     assert data["K_I"][0][0] < 0 < data["K_I"][1][1]
     assert load_controller_gains(out).has_integral
-    bad = run_cli(root, "gains", "--config", "config/gains_experiment.yaml",
-                  "--integral-weight", "5")
+    bad = run_main(root, "gains", "--config", "config/gains_experiment.yaml",
+                   "--integral-weight", "5")
     assert bad.returncode == 2 and "--integral" in bad.stderr
 
 
@@ -254,11 +254,11 @@ def test_simulate_cli_drone_bias(root):
     for gains, check in ((None, lambda e: e > 0.1), (INTEGRAL_FILE, lambda e: e < 0.02)):
         args = ["simulate", "--scenario", "exp_triangle_top", "--drone-bias", "0.02,0.0",
                 "--json"] + (["--gains", gains] if gains else [])
-        proc = run_cli(root, *args)
+        proc = run_main(root, *args)
         assert proc.returncode == 0, proc.stderr
         fe = json.loads(proc.stdout)["final_errors"]
         assert check(math.hypot(fe[0], fe[1]))
-    bad = run_cli(root, "simulate", "--scenario", "exp_triangle_top", "--drone-bias", "0.02")
+    bad = run_main(root, "simulate", "--scenario", "exp_triangle_top", "--drone-bias", "0.02")
     assert bad.returncode == 2 and "--drone-bias" in bad.stderr
 
 
