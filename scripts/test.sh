@@ -6,10 +6,10 @@
 #     lane on a worker of its own, its graphs one after another (test/conftest.py balances
 #     the lanes on test/integration/durations.json); the unit tests on one more worker and
 #     on every lane's worker once its graphs are done.
-#   - Meanwhile the Python 3.8 pass (scripts/py38.sh: Noetic's interpreter and pins), whose
-#     output is printed when it ends; it says so when it is skipped.
-# The graphs are paced (the stub's clock waits for the station), so the load of a lane
-# beside them costs wall time, not correctness.
+#   - Then the Python 3.8 pass (scripts/py38.sh: Noetic's interpreter and pins); it says so
+#     when it is skipped. (Not beside the main suite: with two graphs and the unit workers
+#     it would load a 2-core machine past what the paced graphs were measured under.)
+# The graphs are paced (the stub's clock waits for the station) and have ports of their own.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
@@ -27,21 +27,11 @@ bash scripts/py38.sh --setup-only || py38=$?
 if [ "$py38" -eq 0 ] && [ -x "$ROOT/.venv38-node/bin/python" ]; then
   export AIRGROUND_VENV38_NODE="$ROOT/.venv38-node"
 fi
-log38=$(mktemp "${TMPDIR:-/tmp}/airground-py38.XXXXXX")
-trap 'rm -f "$log38"' EXIT
-pid38=""
-if [ "$py38" -eq 0 ]; then
-  bash scripts/py38.sh > "$log38" 2>&1 &
-  pid38=$!
-fi
 start=$SECONDS
 status=0
 python -m pytest -c "$ROOT/pytest.ini" -n $((lanes + 1)) --dist loadgroup "$ROOT/test" || status=$?
-if [ -n "$pid38" ]; then
-  wait "$pid38" || py38=$?
-  echo "---- Python 3.8 pass (scripts/py38.sh), run beside the main suite ----"
-  cat "$log38"
-fi
-echo "make test: main suite (Python $(python -c 'import platform; print(platform.python_version())')) exit $status; Python 3.8 pass exit $py38; $((SECONDS - start)) s"
+main_s=$((SECONDS - start))
+[ "$py38" -ne 0 ] || bash scripts/py38.sh || py38=$?
+echo "make test: main suite (Python $(python -c 'import platform; print(platform.python_version())')) exit $status in $main_s s; Python 3.8 pass exit $py38; $((SECONDS - start)) s in all"
 [ "$status" -ne 0 ] && exit "$status"
 exit "$py38"

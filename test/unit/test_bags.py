@@ -135,3 +135,30 @@ def test_simulated_bag_messages_keep_their_bytes(tmp_path):
             total += 1
     assert total == sum(counts.values())
     assert digest.hexdigest() == SYNTHETIC_BAG_SHA256
+
+
+def test_packed_messages_are_what_rosbags_serializes():
+    """The messages study/bags.py packs itself are rosbags' serialization of the same
+    messages: each one deserialized and serialized again by rosbags gives its bytes back
+    (every topic of a run: a NaN t_bar, both values of collision), and pose_stamped_bytes
+    is pose_stamped serialized, stamps on and near a second boundary among them."""
+    from airground_formation.study.bags import (pose_stamped, pose_stamped_bytes,
+                                                simulation_messages)
+    store = typestore()
+    run = _synthetic_run()
+    messages = simulation_messages(run.times, run.trajectory, run.errors,
+                                   run.center_distance_12, 0.26, 0.1)
+    seen = set()
+    for _, topic, msgtype, raw in messages:
+        assert isinstance(raw, bytes)
+        msg = store.deserialize_ros1(raw, msgtype)
+        assert bytes(store.serialize_ros1(msg, msgtype)) == raw, topic
+        if topic == ERROR_TOPIC:
+            seen.add((bool(msg.collision), bool(np.isnan(msg.t_bar))))
+    assert seen == {(True, True), (False, True), (False, False)}
+    q = (0.1, -0.2, 0.3, 0.9)
+    for stamp in (SIM_EPOCH, SIM_EPOCH + 0.0125, 1.5, 2.0 - 1e-10, 1e-12, -1.25):
+        for frame in ("world", "flair", ""):
+            want = store.serialize_ros1(pose_stamped(store, stamp, 7, 1.5, -2.25, 1.0, q, frame),
+                                        "geometry_msgs/msg/PoseStamped")
+            assert pose_stamped_bytes(stamp, 7, 1.5, -2.25, 1.0, q, frame) == bytes(want)

@@ -10,10 +10,16 @@ Topics (design.md section 4):
 
 Bag time equals the header stamps. rosbags' Writer writes the index only on
 close, so a bag is always written inside a ``with`` block.
+
+The messages of a simulated run are packed here in the ROS 1 serialization (little-endian,
+no padding; a string is its uint32 length and bytes): building a rosbags message object and
+serializing it costs about 30 us a message, some 60 000 of them a minute of simulated run.
+test_bags.py holds the packed bytes to rosbags' serializer of the same messages.
 """
 
 import math
 import os
+import struct
 from typing import Dict, Iterator, List, Tuple
 
 import numpy as np
@@ -66,15 +72,46 @@ def drone_quaternion(phi: float, theta: float) -> Tuple[float, float, float, flo
     return sr * cp, cr * sp, -sr * sp, cr * cp
 
 
-def _stamp(store, t: float):
-    time_cls = store.types["builtin_interfaces/msg/Time"]
+def _stamp_parts(t: float) -> Tuple[int, int]:
+    """(sec, nanosec) of a ROS time ``t`` (s)."""
     sec = int(math.floor(t))
-    return time_cls(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1000000000)
+    return sec, int(round((t - sec) * 1e9)) % 1000000000
+
+
+def _stamp(store, t: float):
+    sec, nanosec = _stamp_parts(t)
+    return store.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
 
 
 def _header(store, t: float, seq: int, frame: str = "world"):
     header_cls = store.types["std_msgs/msg/Header"]
     return header_cls(seq=seq, stamp=_stamp(store, t), frame_id=frame)
+
+
+# The ROS 1 serialization of the messages of a simulated run (the fields in the order of
+# their .msg files): std_msgs/Header is uint32 seq, time stamp (sec, uint32 nsec; sec packed
+# signed, as rosbags' builtin_interfaces/Time holds it: the same bytes up to 2038), string
+# frame_id; then Pose (Point x, y, z; Quaternion x, y, z, w), Twist (linear x, y, z;
+# angular x, y, z), AttitudeCommand (roll, pitch), FormationError (six errors,
+# center_distance_12, bool collision as one byte, t_bar, held_for).
+_HEADER_HEAD = struct.Struct("<IiII")
+_POSE = struct.Struct("<7d")
+_TWIST = struct.Struct("<6d")
+_ATTITUDE = struct.Struct("<2d")
+_FORMATION_ERROR = struct.Struct("<7d?2d")
+
+
+def header_bytes(t: float, seq: int, frame: str = "world") -> bytes:
+    """A std_msgs/Header of stamp ``t``, serialized (ROS 1)."""
+    sec, nanosec = _stamp_parts(t)
+    raw = frame.encode("utf-8")
+    return _HEADER_HEAD.pack(seq, sec, nanosec, len(raw)) + raw
+
+
+def pose_stamped_bytes(stamp: float, seq: int, x: float, y: float, z: float,
+                       q: Tuple[float, float, float, float], frame: str = "world") -> bytes:
+    """:func:`pose_stamped`'s message, serialized (ROS 1)."""
+    return header_bytes(stamp, seq, frame) + _POSE.pack(x, y, z, q[0], q[1], q[2], q[3])
 
 
 def interpolate_poses(times: np.ndarray, traj: np.ndarray, rate: float) -> Iterator[Tuple[float, np.ndarray]]:
@@ -125,15 +162,12 @@ def pose_stamped(store, stamp: float, seq: int, x: float, y: float, z: float,
                                                   pose=pose)
 
 
-def simulation_messages(store, times: np.ndarray, traj: np.ndarray, errors: np.ndarray,
+def simulation_messages(times: np.ndarray, traj: np.ndarray, errors: np.ndarray,
                         d12: np.ndarray, collision_distance: float, epsilon: float,
-                        mocap_rate: float = 120.0) -> List[Tuple[float, str, str, object]]:
-    """All messages of a simulated run as (time, topic, type, message), sorted by time."""
-    twist_cls = store.types["geometry_msgs/msg/Twist"]
-    vec_cls = store.types["geometry_msgs/msg/Vector3"]
-    att_cls = store.types[PACKAGE + "/msg/AttitudeCommand"]
-    err_cls = store.types[PACKAGE + "/msg/FormationError"]
-    out = []  # type: List[Tuple[float, str, str, object]]
+                        mocap_rate: float = 120.0) -> List[Tuple[float, str, str, bytes]]:
+    """All messages of a simulated run as (time, topic, type, serialized message), sorted
+    by time."""
+    out = []  # type: List[Tuple[float, str, str, bytes]]
     pose_type = "geometry_msgs/msg/PoseStamped"
     for seq, (t, row) in enumerate(interpolate_poses(times, traj, mocap_rate)):
         stamp = SIM_EPOCH + t
@@ -142,31 +176,28 @@ def simulation_messages(store, times: np.ndarray, traj: np.ndarray, errors: np.n
                   ("g2", row[7], row[8], 0.0, yaw_quaternion(row[9])))
         for body, x, y, z, q in bodies:
             out.append((stamp, POSE_TOPIC.format(body), pose_type,
-                        pose_stamped(store, stamp, seq, x, y, z, q)))
+                        pose_stamped_bytes(stamp, seq, x, y, z, q)))
     t_bar, held = running_settling(times, errors, epsilon)
     for k, t in enumerate(times):
         stamp = SIM_EPOCH + float(t)
         row = traj[k]
         out.append((stamp, ATTITUDE_TOPIC, PACKAGE + "/msg/AttitudeCommand",
-                    att_cls(header=_header(store, stamp, k, "flair"), roll=float(row[10]),
-                            pitch=float(row[11]))))
+                    header_bytes(stamp, k, "flair") + _ATTITUDE.pack(row[10], row[11])))
         for body, v, w in (("g1", row[12], row[13]), ("g2", row[14], row[15])):
             out.append((stamp, CMD_VEL_TOPIC.format(body), "geometry_msgs/msg/Twist",
-                        twist_cls(linear=vec_cls(x=float(v), y=0.0, z=0.0),
-                                  angular=vec_cls(x=0.0, y=0.0, z=float(w)))))
+                        _TWIST.pack(v, 0.0, 0.0, 0.0, 0.0, w)))
         e = errors[k]
         out.append((stamp, ERROR_TOPIC, PACKAGE + "/msg/FormationError",
-                    err_cls(header=_header(store, stamp, k), e_ax=float(e[0]), e_ay=float(e[1]),
-                            e_da1x=float(e[2]), e_da1y=float(e[3]), e_d12x=float(e[4]),
-                            e_d12y=float(e[5]), center_distance_12=float(d12[k]),
-                            collision=bool(d12[k] <= collision_distance),
-                            t_bar=float(t_bar[k]), held_for=float(held[k]))))
+                    header_bytes(stamp, k) + _FORMATION_ERROR.pack(
+                        e[0], e[1], e[2], e[3], e[4], e[5], d12[k],
+                        bool(d12[k] <= collision_distance), t_bar[k], held[k])))
     out.sort(key=lambda item: item[0])
     return out
 
 
 def write_messages(path: str, store, messages: List[Tuple[float, str, str, object]]) -> Dict[str, int]:
-    """Write (time, topic, type, message) tuples to a ROS 1 bag; returns counts per topic."""
+    """Write (time, topic, type, message) tuples to a ROS 1 bag; returns counts per topic.
+    A message is a message object of ``store`` or its ROS 1 serialization (bytes)."""
     from rosbags.rosbag1 import Writer
     if os.path.exists(path):
         os.remove(path)
@@ -178,7 +209,8 @@ def write_messages(path: str, store, messages: List[Tuple[float, str, str, objec
             if conn is None:
                 conn = writer.add_connection(topic, msgtype, typestore=store)
                 connections[topic] = conn
-            writer.write(conn, int(round(t * 1e9)), store.serialize_ros1(msg, msgtype))
+            data = msg if isinstance(msg, bytes) else store.serialize_ros1(msg, msgtype)
+            writer.write(conn, int(round(t * 1e9)), data)
             counts[topic] = counts.get(topic, 0) + 1
     return counts
 
@@ -188,8 +220,7 @@ def write_simulation_bag(path: str, result, collision_distance: float, epsilon: 
     """Write a simulated run (a RunResult with its series) as a ROS 1 bag."""
     if result.trajectory is None:
         raise ValueError("the run was simulated without keep_series=True")
-    store = typestore()
-    messages = simulation_messages(store, result.times, result.trajectory, result.errors,
+    messages = simulation_messages(result.times, result.trajectory, result.errors,
                                    result.center_distance_12, collision_distance, epsilon,
                                    mocap_rate)
-    return write_messages(path, store, messages)
+    return write_messages(path, typestore(), messages)
