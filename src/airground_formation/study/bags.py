@@ -11,10 +11,11 @@ Topics (design.md section 4):
 Bag time equals the header stamps. rosbags' Writer writes the index only on
 close, so a bag is always written inside a ``with`` block.
 
-The messages of a simulated run are packed here in the ROS 1 serialization (little-endian,
-no padding; a string is its uint32 length and bytes): building a rosbags message object and
-serializing it costs about 30 us a message, some 60 000 of them a minute of simulated run.
-test_bags.py holds the packed bytes to rosbags' serializer of the same messages.
+The messages of a simulated run (some 60 000 for a minute of it) are packed here in the
+ROS 1 serialization (little-endian, no padding; a string is its uint32 length and bytes),
+not built as rosbags message objects and serialized one by one: that took three quarters of
+the time of writing the bag. The bytes are the same: test_bags.py pins those of a run's
+every message and holds the packed messages to rosbags' serializer.
 """
 
 import math
