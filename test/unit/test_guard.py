@@ -47,16 +47,21 @@ def rows(case, margin_scale):
                      for k in range(len(ox))])
 
 
-def grid_optimum(case, rows_, n=201):
-    """Brute force: the feasible grid point of (v, omega) closest to the nominal."""
-    v, w = np.meshgrid(np.linspace(-V_MAX, V_MAX, n), np.linspace(-W_MAX, W_MAX, n))
-    ok = np.all(rows_[:, 0, None, None] * v + rows_[:, 1, None, None] * w
-                >= rows_[:, 2, None, None] - 1e-9, axis=0)
+#: The grid of grid_optimum: v along the columns, omega along the rows (201 x 201 points).
+GRID_V = np.linspace(-V_MAX, V_MAX, 201)[None, :]
+GRID_W = np.linspace(-W_MAX, W_MAX, 201)[:, None]
+
+
+def grid_optimum(case, rows_):
+    """Brute force: the feasible grid point of (v, omega) closest to the nominal. Each
+    term is formed on the grid's axes and broadcast (the same floats as on a meshgrid)."""
+    ok = np.ones((GRID_W.size, GRID_V.size), dtype=bool)
+    for a, b, c in rows_:
+        ok &= a * GRID_V + b * GRID_W >= c - 1e-9
     if not ok.any():
         return None
-    cost = (v - case[3]) ** 2 + case[18] * (w - case[4]) ** 2
-    cost = np.where(ok, cost, np.inf)
-    return float(cost.min())
+    cost = (GRID_V - case[3]) ** 2 + case[18] * (GRID_W - case[4]) ** 2
+    return float(cost[ok].min())
 
 
 @pytest.mark.parametrize("projection", [0.0, 0.05, 0.18])
