@@ -148,7 +148,25 @@ def test_gains_files_carry_k_i_and_old_files_keep_loading(pi_gains, tmp_path):
     assert "K_I" in str(exc.value)
 
 
-def test_gains_cli_integral_json(root, tmp_path):
+def _same_problem(a, b):
+    """Two gains configs that pose the same synthesis (model, weights, options)."""
+    return (a.model == b.model and a.synthesis == b.synthesis
+            and np.array_equal(a.q_e, b.q_e) and np.array_equal(a.q_u, b.q_u))
+
+
+def test_gains_cli_integral_json(root, tmp_path, exp_config, exp_report, monkeypatch):
+    """gains --integral through the CLI's main(). The synthesis it asks for, of
+    gains_experiment.yaml at the default weight, is exp_report's: that report, already
+    computed, is handed back for that very problem (anything else is synthesised), so what
+    runs here is the command's own part: options, the call, the JSON and the gains file."""
+    from airground_formation.synthesis import integral
+    synthesize = integral.synthesize_integral_gains
+
+    def shared(config, weight=integral.DEFAULT_INTEGRAL_WEIGHT):
+        if weight == integral.DEFAULT_INTEGRAL_WEIGHT and _same_problem(config, exp_config):
+            return exp_report
+        return synthesize(config, weight)
+    monkeypatch.setattr(integral, "synthesize_integral_gains", shared)
     out = str(tmp_path / "pi.yaml")
     proc = run_main(root, "gains", "--config", "config/gains_experiment.yaml", "--integral",
                     "--json", "--out", out)
