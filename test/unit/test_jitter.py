@@ -267,9 +267,10 @@ def test_a_drone_pushed_past_its_speed_limit_comes_back(undisturbed):
     ({"mocap_bursts": periodic("all", 0.1, 0.3, 2.0, 15.0)}, 0.012),
     ({"mocap_pauses": periodic("all", 0.15, 0.2, 2.0, 15.0)}, 0.03),
 ], ids=["steady", "jitter-50ms", "bursts", "pauses"])
-def test_velocity_estimate_error_in_the_loop(faults, bound):
+def test_velocity_estimate_error_in_the_loop(faults, bound, undisturbed):
     """RMS of (estimated - true) drone velocity at the control ticks with a fresh pose,
     2-15 s of line_segment. Former least-squares estimator, reset at every gap longer
-    than stale_timeout: 0.0076, 0.0080, 0.0090 and 0.062 m/s."""
-    loop = Loop(**faults).run(15.0)
+    than stale_timeout: 0.0076, 0.0080, 0.0090 and 0.062 m/s. Without faults the loop is
+    the module's undisturbed run (Loop().run(15.0): the same deterministic run, made once)."""
+    loop = Loop(**faults).run(15.0) if faults else undisturbed
     assert loop.velocity_error(2.0, 15.0) < bound
