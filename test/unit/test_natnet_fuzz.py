@@ -122,6 +122,10 @@ def _fuzz(make_valid, mid, seed, versioned=True):
             pools[v].append((data, nn.decode_packet(data, v)))
     accepted = rejected = 0
     errors = {}
+    # Kinds 6 to 8 draw a pooled datagram as it is (320 of them, 30 000 draws): decode_packet
+    # is a pure function of (bytes, version), so each pair is decoded and checked on its
+    # first draw and its outcome (accepted, or the error class) counted for every draw.
+    outcomes = {}
     for i in range(N):
         v = VERSIONS[(i // 10) % len(VERSIONS)]   # every kind below in every version
         kind = i % 10
@@ -137,11 +141,22 @@ def _fuzz(make_valid, mid, seed, versioned=True):
             data = valid
         else:
             data = _mutate(rng, valid, kind)
+        pooled = (data, decode_as) if data is valid else None
+        if pooled in outcomes:
+            name = outcomes[pooled]
+            if name is None:
+                accepted += 1
+            else:
+                rejected += 1
+                errors[name] = errors.get(name, 0) + 1
+            continue
         try:
             msg = nn.decode_packet(data, decode_as)
         except NatNetError as exc:
             rejected += 1
             errors[type(exc).__name__] = errors.get(type(exc).__name__, 0) + 1
+            if pooled is not None:
+                outcomes[pooled] = type(exc).__name__
             continue
         except Exception as exc:  # pragma: no cover - the failure this test looks for
             pytest.fail("{}: {} on {!r} (NatNet {})".format(type(exc).__name__, exc, data,
@@ -151,6 +166,8 @@ def _fuzz(make_valid, mid, seed, versioned=True):
             assert msg == original or repr(msg) == repr(original)
         else:
             _check_decoded(msg, decode_as, data)
+        if pooled is not None:
+            outcomes[pooled] = None
     assert accepted + rejected == N
     return accepted, rejected, errors
 
