@@ -22,8 +22,10 @@ from airground_formation.synthesis.gains import load_controller_gains
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-def run(root, *args):
-    env = dict(os.environ, MPLBACKEND="Agg")
+def run(root, *args, **environ):
+    """``python -m airground_formation ARGS`` in a fresh process from the root folder, with
+    the environment variables ``environ`` set on top of this one's."""
+    env = dict(os.environ, MPLBACKEND="Agg", **environ)
     env["PYTHONPATH"] = os.path.join(root, "src") + os.pathsep + env.get("PYTHONPATH", "")
     return subprocess.run([sys.executable, "-m", "airground_formation"] + list(args), cwd=root,
                           env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
