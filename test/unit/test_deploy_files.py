@@ -13,14 +13,15 @@
 Every check is shown to fail on a broken copy of the file.
 """
 
+import contextlib
 import copy
 import importlib.util
+import io
 import os
 import re
 import shlex
 import shutil
 import subprocess
-import sys
 import xml.etree.ElementTree as ET
 from urllib.parse import urlsplit
 
@@ -68,8 +69,22 @@ def _check_jsonschema(name, path):
         pytest.skip("check-jsonschema {} has no vendored '{}' schema (the releases for Python 3.8 "
                     "predate it; the Python 3.11 pin has it)".format(version("check-jsonschema"),
                                                                     name))
-    return _run([sys.executable, "-m", "check_jsonschema", "--builtin-schema", "vendor." + name,
-                 path])
+    return _check_jsonschema_main(["--builtin-schema", "vendor." + name, path])
+
+
+def _check_jsonschema_main(args):
+    """``python -m check_jsonschema ARGS`` as _run gives it (stderr with stdout), through its
+    click command in this process: the same report and exit status, without an interpreter
+    and jsonschema's imports per file."""
+    from check_jsonschema import main
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+        try:
+            main.main(args, prog_name="check-jsonschema")
+            code = 0
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+    return subprocess.CompletedProcess(["check-jsonschema"] + args, code, out.getvalue())
 
 
 #: (schema, file, a valid piece of it, a broken replacement the schema must refuse, and
