@@ -68,7 +68,7 @@ def _name(rng):
 
 
 def _f(rng):
-    return rng.uniform(-1e4, 1e4)
+    return -1e4 + 2e4 * rng.random()   # rng.uniform(-1e4, 1e4), without its call
 
 
 def _valid_frame(rng, seq):
@@ -270,7 +270,7 @@ def _oracle_name(payload):
 
 
 def _finite(values):
-    return all(math.isfinite(v) for v in values)
+    return all(map(math.isfinite, values))
 
 
 def _oracle_fixed(fmt, check=lambda values: True):
@@ -428,7 +428,7 @@ def _as_tuple(value):
 
 def _same(a, b):
     """Tuples equal, NaN equal to NaN (a POSE may carry one)."""
-    return len(a) == len(b) and all(
+    return a == b or len(a) == len(b) and all(
         x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x)
                    and math.isnan(y)) for x, y in zip(a, b))
 
