@@ -53,12 +53,12 @@ class Rig:
     """A stub (world, StubServer with its NatNet server, in a thread) and a client."""
 
     def __init__(self, version="3.1", multicast="", up_axis="y", duration=1.5, config=None,
-                 bodies_map=None, rate=1.0, **client_kw):
+                 bodies_map=None, **client_kw):
         cfg = config or StubConfig(mocap_noise=0.0, mocap_heading_noise=0.0,
                                    stream_untracked=True)
         data_port = free_port("udp")
         stub = build_stub(StubOptions(
-            STARTS, cfg, command_port=0, mocap_addr=("127.0.0.1", free_port("udp")), rate=rate,
+            STARTS, cfg, command_port=0, mocap_addr=("127.0.0.1", free_port("udp")),
             natnet=NatNetOptions(version, command_port=0, data_port=data_port,
                                  multicast=multicast, up_axis=up_axis)))
         self.world, self.natnet, self.server = stub.world, stub.natnet, stub.server
@@ -109,9 +109,7 @@ def test_the_stub_streams_and_the_client_reads_each_version(version, mode):
         why = multicast_on_loopback()
         if why:
             pytest.skip(why)
-    # the world at 4 times real time: what is checked is counted in simulated time, and the
-    # client's receive buffer holds the whole run should this thread fall behind
-    rig = Rig(version, GROUP if mode == "multicast" else "", rate=4.0)
+    rig = Rig(version, GROUP if mode == "multicast" else "")
     got = rig.run()
     c = rig.client
     assert c.server_info.name == "Motive" and c.version == nn.Version.of(version)
