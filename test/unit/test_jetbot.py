@@ -20,12 +20,14 @@ import socket
 import struct
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
 import pytest
 
 from airground_formation.station import protocol as proto
+from airground_formation.station import signing
 from airground_formation.station.links import RobotLink
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -34,6 +36,13 @@ SRC = os.path.join(ROOT, "src")
 #: s: generous deadlines (a 2-core machine running other suites); waits end as soon as
 #: the awaited line arrives.
 DEADLINE = 20.0
+
+#: The fleet's key the drivers are started with (a driver refuses to start without one or
+#: --insecure) and the links sign with: a fresh one, in a folder removed at exit.
+_KEYS = tempfile.TemporaryDirectory(prefix="airground-test-key-")
+KEY_FILE = os.path.join(_KEYS.name, "fleet.key")
+signing.write_key(KEY_FILE)
+KEY = signing.load_key(KEY_FILE)
 
 # The defaults the driver cites (NVIDIA JetBot), restated here on purpose.
 SEPARATION, RADIUS, WHEEL_SPEED = 0.1016, 0.030, 200.0 * 2.0 * math.pi / 60.0
@@ -53,7 +62,11 @@ class Driver:
     def __init__(self, *options, command="jetbot", path=(), extra_env=None, stdin=None):
         """``path``: directories put before src/ on PYTHONPATH (test/fake_i2c: NVIDIA's
         jetbot package over a fake I2C bus); ``extra_env``: more environment; ``stdin``:
-        subprocess.PIPE to write to the process."""
+        subprocess.PIPE to write to the process. Signed with KEY_FILE unless ``options``
+        say --key-file or --insecure."""
+        self.key = None
+        if "--key-file" not in options and "--insecure" not in options:
+            options, self.key = ("--key-file", KEY_FILE) + tuple(options), KEY
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(list(path) + [SRC]) + os.pathsep
                    + os.environ.get("PYTHONPATH", ""), PYTHONUNBUFFERED="1")
         env.update(extra_env or {})
@@ -158,7 +171,8 @@ def start_driver():
 def connect(driver, body="g1", keepalive=1.0, wait_up=True):
     """A RobotLink (the bridge's core) to the driver, up, its HELLO seen by the driver."""
     mark = driver.err_count()
-    link = RobotLink(body, "127.0.0.1", driver.port, keepalive=keepalive)
+    link = RobotLink(body, "127.0.0.1", driver.port, keepalive=keepalive,
+                     auth=signing.Auth(driver.key))
     deadline = time.monotonic() + DEADLINE
     while not link.poll():
         assert time.monotonic() < deadline, "the link did not come up"
@@ -385,9 +399,10 @@ def test_help_cites_the_sources_of_the_defaults():
 
 def test_the_jetbot_backend_without_its_package_says_how_to_install_it():
     proc = subprocess.run([sys.executable, "-m", "airground_formation", "jetbot", "--listen",
-                           "127.0.0.1:0", "--backend", "jetbot"], stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, universal_newlines=True,
-                          env=dict(os.environ, PYTHONPATH=SRC), timeout=DEADLINE)
+                           "127.0.0.1:0", "--backend", "jetbot", "--key-file", KEY_FILE],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          universal_newlines=True, env=dict(os.environ, PYTHONPATH=SRC),
+                          timeout=DEADLINE)
     try:
         import jetbot  # noqa: F401
         pytest.skip("NVIDIA's jetbot package is installed here")

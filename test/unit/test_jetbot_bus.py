@@ -25,7 +25,7 @@ import pytest
 from airground_formation.robot import jetbot as driver_module
 from airground_formation.robot.backends import EXIT_MOTOR_BUS
 
-from test_jetbot import DEADLINE, ROOT, SRC, Driver, connect, inverse_kinematics
+from test_jetbot import DEADLINE, KEY_FILE, ROOT, SRC, Driver, connect, inverse_kinematics
 
 pytest.importorskip("traitlets", reason="NVIDIA's jetbot package needs traitlets "
                     "(requirements/*.txt; the node-side venv of scripts/py38.sh has no such pin)")
@@ -329,9 +329,9 @@ def test_a_failing_zero_at_a_clean_stop_is_an_error_not_a_silent_exit_0(start_bu
 def test_no_motor_hat_on_the_bus_fails_at_start_with_the_bus_status():
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(BUS_PATH + [SRC]), FAKE_I2C_DEVICES="")
     proc = subprocess.run([sys.executable, "-m", "airground_formation", "jetbot", "--listen",
-                           "127.0.0.1:0", "--backend", "jetbot"], stdout=subprocess.PIPE,
-                          stderr=subprocess.PIPE, universal_newlines=True, env=env,
-                          timeout=DEADLINE)
+                           "127.0.0.1:0", "--backend", "jetbot", "--key-file", KEY_FILE],
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          universal_newlines=True, env=env, timeout=DEADLINE)
     assert proc.returncode == EXIT_MOTOR_BUS, proc.stderr
     assert ("error: cannot start the motors on the motor bus, " + BUS
             + ": [Errno 121] Remote I/O error") in proc.stderr

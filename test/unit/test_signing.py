@@ -509,6 +509,34 @@ def test_the_commands_refuse_a_readable_key_file_with_status_2(tmp_path, capsys)
     assert "missing" in capsys.readouterr().err
 
 
+def test_a_peer_with_neither_key_nor_insecure_is_refused_naming_both(tmp_path):
+    """auth_from, what the peers' command lines and the bridge start with: no key and no
+    --insecure is no longer an unsigned start but a refusal; --insecure alone is the
+    unsigned end that takes unsigned frames; a key alone refuses them."""
+    for key_file in (None, ""):
+        with pytest.raises(signing.MissingKeyError) as err:
+            signing.auth_from(key_file, False)
+        assert str(err.value).startswith("neither --key-file nor --insecure: ")
+        assert err.value.exit_status == 2 and isinstance(err.value, signing.KeyFileError)
+    with pytest.raises(signing.MissingKeyError) as err:
+        signing.auth_from("", False, key_option="~key_file", insecure_option="~insecure")
+    assert str(err.value).startswith("neither ~key_file nor ~insecure: ")
+    unsigned = signing.auth_from(None, True)
+    assert unsigned.key is None and unsigned.insecure and not unsigned.signing
+    assert signing.describe(unsigned).startswith("WARNING: no key file, --insecure")
+    path = str(tmp_path / "k")
+    signing.write_key(path)
+    signed = signing.auth_from(path)
+    assert signed.key == signing.load_key(path) and not signed.insecure
+    assert signing.describe(signed) == "signed link (HMAC-SHA256, unsigned frames refused)"
+    both = signing.auth_from(path, True)
+    assert both.key == signed.key and both.insecure
+    assert signing.describe(both).startswith("WARNING: signed link, but --insecure")
+    with pytest.raises(signing.KeyFileError) as err:
+        signing.auth_from(str(tmp_path / "missing"), True)
+    assert "keygen --out {}".format(tmp_path / "missing") in str(err.value)
+
+
 def test_the_timestamp_follows_the_wall_clock_and_never_goes_back():
     t = [1000.0]
     session = signing.Session(signing.Auth(KEY), "client", bytes(16), clock=lambda: t[0])

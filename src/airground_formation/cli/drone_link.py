@@ -18,7 +18,16 @@ EPILOG = """\
 backends:
   fake  each set point as a JSON line on standard output:
         {"t": seconds since start, "roll": rad, "pitch": rad,
-         "mode": "landed"|"flying"|"hover"|"landing"|"emergency"}"""
+         "mode": "landed"|"flying"|"hover"|"landing"|"emergency"}
+
+signing: every frame of the link is signed and checked with the fleet's key (--key-file;
+docs/protocol.md, "Signed frames"). Without --key-file the program refuses to start
+(status 2) unless --insecure is given: then the link is unsigned and anyone who reaches
+the port can command the drone.
+
+exit status: 0 after SIGINT/SIGTERM, 2 on a bad option (a --listen port outside 0..65535,
+neither --key-file nor --insecure, a key file that cannot be used) or an address it
+cannot listen on."""
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     logging.basicConfig(level=getattr(logging, args.log_level), format="drone-link: %(message)s")
     host, port = parse_listen(args.listen)
     from airground_formation.station.signing import auth_from, describe
-    auth = auth_from(args.key_file, args.insecure)
+    auth = auth_from(args.key_file, args.insecure)   # neither: MissingKeyError, status 2
     server = drone_server(host, port, auth=auth)
     link = DroneLink(server, FakeDroneBackend(), watchdog=args.watchdog,
                      land_after=args.land_after, tilt_max=args.tilt_max, start=args.start)

@@ -41,10 +41,16 @@ least 2.13 s of failing) the driver gives up: it zeroes and releases the motors 
 with status 4. The status line counts the bus errors, stops, dropped commands and
 recoveries.
 
-exit status: 0 after SIGINT/SIGTERM, 2 on a bad option, an address it cannot listen on or
-a missing back end, 4 when the motor bus failed: at start, persistently while running
-(the message names the bus and the error), or when the motors could not be zeroed at exit
-(systemd's Restart=on-failure restarts the driver)."""
+signing: every frame of the link is signed and checked with the fleet's key (--key-file;
+docs/protocol.md, "Signed frames"). Without --key-file the driver refuses to start
+(status 2) unless --insecure is given: then the link is unsigned and anyone who reaches
+the port can drive the robot.
+
+exit status: 0 after SIGINT/SIGTERM, 2 on a bad option (a --listen port outside 0..65535,
+neither --key-file nor --insecure, a key file that cannot be used), an address it cannot
+listen on or a missing back end, 4 when the motor bus failed: at start, persistently while
+running (the message names the bus and the error), or when the motors could not be zeroed
+at exit (systemd's Restart=on-failure restarts the driver)."""
 
 
 def _positive(text: str) -> float:
@@ -66,10 +72,12 @@ def add_link_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING"))
     parser.add_argument("--key-file", metavar="FILE",
                         help="the fleet's key (64 hex digits, mode 0600; 'keygen' writes one): "
-                             "every frame is signed and checked; without it the link is "
-                             "unsigned (a warning)")
+                             "every frame is signed and checked. Without it the program "
+                             "refuses to start (status 2) unless --insecure is given")
     parser.add_argument("--insecure", action="store_true",
-                        help="with --key-file, accept unsigned frames too (old peers; warned)")
+                        help="accept unsigned frames (old peers; warned); without --key-file "
+                             "the link is unsigned, anyone who reaches the port can send "
+                             "commands")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -84,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
                              trim_left=args.trim_left, trim_right=args.trim_right,
                              v_max=args.v_max, omega_max=args.omega_max)
     from airground_formation.station.signing import auth_from, describe
-    auth = auth_from(args.key_file, args.insecure)
+    auth = auth_from(args.key_file, args.insecure)   # neither: MissingKeyError, status 2
     server = unicycle_server(args.body, host, port, auth=auth)
     try:
         backend = load_backend(args.backend, geometry, args.body, topic=args.topic)

@@ -29,6 +29,24 @@ def _bad_poses(text: str):
     return window
 
 
+def _port(allow_zero: bool):
+    """An argparse type: a port number, 1..65535 (0..65535 with ``allow_zero``: a port to
+    listen on, 0 for any free one); anything else is a bad option (exit status 2, argparse
+    naming the option)."""
+    low = 0 if allow_zero else 1
+
+    def port(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError("not a port number: {!r}".format(text)) from None
+        if not low <= value <= 65535:
+            raise argparse.ArgumentTypeError("must be a port in {}..65535, got {}".format(
+                low, value))
+        return value
+    return port
+
+
 def _stream_window(text: str):
     try:
         body, t0, duration = text.split(":")
@@ -125,16 +143,12 @@ def run(args: argparse.Namespace) -> int:
         pacer = Pacer(max_lag=args.max_lag)
     natnet_options = None
     if args.mocap_format == "natnet":
-        for flag, port in (("--natnet-command-port", args.natnet_command_port),
-                           ("--natnet-data-port", args.natnet_data_port)):
-            if not 0 < port <= 65535:
-                raise AirGroundError("{} out of range: {}".format(flag, port))
         natnet_options = NatNetOptions(
             args.natnet_version, command_port=args.natnet_command_port,
             data_port=args.natnet_data_port,
             multicast=args.multicast_group if args.multicast else "", up_axis=args.up_axis)
     from airground_formation.station.signing import auth_from, describe
-    auth = auth_from(args.key_file, args.insecure)
+    auth = auth_from(args.key_file, args.insecure)   # neither: MissingKeyError, status 2
     stub = build_stub(StubOptions(starts, config, host=args.host, command_port=args.command_port,
                                   mocap_addr=(args.mocap_host, args.mocap_port), rate=args.rate,
                                   natnet=natnet_options, pacer=pacer, auth=auth))
@@ -184,12 +198,19 @@ def register(sub) -> None:
     stub = sub.add_parser("stub", help="stand-in for FL-AIR, the JetBot drivers and Optitrack",
                           description="Simulate the drone, the robots and the mocap behind the "
                                       "sockets the real ones use (docs/protocol.md). Not a ROS "
-                                      "node.")
+                                      "node.",
+                          epilog="exit status: 0 after --duration or SIGINT/SIGTERM; 2 on a "
+                                 "bad option: a value out of range (a port outside "
+                                 "1..65535, --command-port 0..65535), neither --key-file nor "
+                                 "--insecure, a key file that cannot be used, an address it "
+                                 "cannot bind; 3 on an internal error (a bug)")
     stub.add_argument("--scenario", required=True, metavar="NAME|FILE", help="start poses")
     stub.add_argument("--host", default="127.0.0.1", help="address of the command server")
-    stub.add_argument("--command-port", type=int, default=7410, help="TCP port (7410)")
+    stub.add_argument("--command-port", type=_port(allow_zero=True), default=7410,
+                      help="TCP port (7410; 0: any free port, printed)")
     stub.add_argument("--mocap-host", default="127.0.0.1", help="where mocap datagrams go")
-    stub.add_argument("--mocap-port", type=int, default=7411, help="UDP port (7411)")
+    stub.add_argument("--mocap-port", type=_port(allow_zero=False), default=7411,
+                      help="UDP port (7411)")
     stub.add_argument("--mocap-format", choices=("natnet", "datagram"), default="natnet",
                       help="natnet: play Motive (NatNet command port, NAT_FRAMEOFDATA); "
                            "datagram: POSE datagrams to --mocap-host:--mocap-port. CLOCK "
@@ -198,9 +219,9 @@ def register(sub) -> None:
                       default="3.1",
                       help="NatNet bitstream version: 3.x as Motive 2.x, 4.x as Motive 3.x "
                            "(3.1)")
-    stub.add_argument("--natnet-command-port", type=int, default=1510,
+    stub.add_argument("--natnet-command-port", type=_port(allow_zero=False), default=1510,
                       help="UDP port of the NatNet command channel, on --host (1510)")
-    stub.add_argument("--natnet-data-port", type=int, default=1511,
+    stub.add_argument("--natnet-data-port", type=_port(allow_zero=False), default=1511,
                       help="UDP port frames are sent to (1511)")
     stub.add_argument("--multicast", action="store_true",
                       help="send frames to --multicast-group instead of unicast to each "
@@ -254,7 +275,10 @@ def register(sub) -> None:
     stub.add_argument("--log-level", default="WARNING", choices=("DEBUG", "INFO", "WARNING"))
     stub.add_argument("--key-file", metavar="FILE",
                       help="the fleet's key (64 hex digits, mode 0600; 'keygen' writes one): "
-                           "the command links are signed; without it unsigned (a warning)")
+                           "the command links are signed. Without it the stub refuses to "
+                           "start (status 2) unless --insecure is given")
     stub.add_argument("--insecure", action="store_true",
-                      help="with --key-file, accept unsigned frames too (old peers; warned)")
+                      help="accept unsigned frames (old peers; warned); without --key-file "
+                           "the links are unsigned, anyone who reaches the port can drive "
+                           "the robots")
     stub.set_defaults(func=run)

@@ -108,6 +108,9 @@ def load_key(path: str) -> bytes:
     0600 (or 0400) owned by the user; anything else raises KeyFileError naming the file."""
     try:
         st = os.stat(path)
+    except FileNotFoundError as exc:
+        raise KeyFileError("key file {}: {} (write one with 'python -m airground_formation "
+                           "keygen --out {}')".format(path, exc.strerror or exc, path)) from None
     except OSError as exc:
         raise KeyFileError("key file {}: {}".format(path, exc.strerror or exc)) from None
     if not stat.S_ISREG(st.st_mode):
@@ -179,8 +182,10 @@ def sign_frame(frame: bytes, key: bytes, direction: bytes, nonce: bytes, link_id
 @dataclass
 class Auth:
     """What one end of a link holds: the key (None: no key) and whether unsigned frames are
-    taken (--insecure, implied without a key). Shared by the connections of one end, which
-    count into :attr:`counters`."""
+    taken (--insecure; implied without a key, for the library's in-process ends: a peer
+    started from the command line or the bridge gets its Auth from :func:`auth_from`, which
+    refuses a start with neither a key nor --insecure). Shared by the connections of one
+    end, which count into :attr:`counters`."""
     key: Optional[bytes] = None
     insecure: bool = False
 
@@ -242,7 +247,7 @@ class Session:
         if sig is None:
             if auth.insecure:
                 c.insecure += 1
-                if auth.key is not None:
+                if auth.key is not None:   # a keyless end warned at its start (describe)
                     auth.warn_once("insecure", "accepting unsigned frames (--insecure): "
                                    "anyone who reaches this port can send commands")
                 return None
@@ -289,8 +294,27 @@ def decode_challenge(frame: proto.Frame) -> bytes:
     return frame.payload
 
 
-def auth_from(key_file: Optional[str], insecure: bool = False) -> Auth:
-    """The :class:`Auth` of a ``--key-file`` (None or '': no key) and ``--insecure``."""
+class MissingKeyError(KeyFileError):
+    """A peer started with neither a key file nor --insecure: it refuses to start (the
+    command-line tools' exit status 2, a bad option; the bridge ends as on a bad
+    parameter)."""
+    exit_status = 2
+
+
+def auth_from(key_file: Optional[str], insecure: bool = False,
+              key_option: str = "--key-file", insecure_option: str = "--insecure") -> Auth:
+    """The :class:`Auth` of a ``--key-file`` (None or '': no key) and ``--insecure``. A
+    peer given neither refuses to start: MissingKeyError names the two options
+    (``key_option``, ``insecure_option``: the bridge's are ~key_file and ~insecure).
+    A key file that cannot be used raises KeyFileError naming it."""
+    if not key_file and not insecure:
+        raise MissingKeyError(
+            "neither {key} nor {insecure}: the command links are signed, and a peer "
+            "without a key refuses to start. Give {key} FILE (the fleet's key; write one "
+            "with 'python -m airground_formation keygen --out FILE', mode 0600), or "
+            "{insecure} to run unsigned and accept unsigned frames (old peers; anyone who "
+            "reaches the port can then send commands). docs/protocol.md, 'Signed "
+            "frames'".format(key=key_option, insecure=insecure_option))
     key = load_key(key_file) if key_file else None
     return Auth(key, insecure=insecure)
 
@@ -298,8 +322,8 @@ def auth_from(key_file: Optional[str], insecure: bool = False) -> Auth:
 def describe(auth: Auth) -> str:
     """What a start-up line says about signing (a warning when frames go unchecked)."""
     if auth.key is None:
-        return ("WARNING: no key file: the command link is unsigned, anyone who reaches "
-                "the port can drive the robot (docs/protocol.md, 'Signed frames')")
+        return ("WARNING: no key file, --insecure: the command link is unsigned, anyone who "
+                "reaches the port can drive the robot (docs/protocol.md, 'Signed frames')")
     if auth.insecure:
         return ("WARNING: signed link, but --insecure: unsigned frames (old peers) are "
                 "accepted too")
