@@ -33,7 +33,8 @@
   <arg name="guard" default="true" doc="the collision guard on the robots' commands (beyond the paper; docs/safety.md)"/>
   <arg name="auto_start" default="false" doc="false: the operator starts with 'rosservice call /formation/start' once every agent is ready; true: start as soon as they are"/>
   <arg name="stop_drone" default="hover" doc="what the drone does on /formation/stop: hover or land"/>
-  <arg name="key_file" default="" doc="path of the fleet's key file (keygen --out FILE; mode 0600), the one the robots' --key-file reads: the bridge signs every command frame; empty: unsigned links (a warning; robots with a key refuse them). A path, never the key"/>
+  <arg name="key_file" default="" doc="path of the fleet's key file (keygen --out FILE; mode 0600), the one the robots' --key-file reads: the bridge signs every command frame; empty: the bridge refuses to start unless insecure:=true. A path, never the key"/>
+  <arg name="insecure" default="false" doc="true: the bridge accepts unsigned frames (old robots), with a warning; with key_file empty its links are unsigned (robots with a key refuse them)"/>
 
   <param name="/use_sim_time" value="false"/>
 
@@ -106,6 +107,7 @@
     <param name="peers/jammer" value="$(arg jammer_peer)"/>
     <param name="stop_drone" value="$(arg stop_drone)"/>
     <param name="key_file" value="$(arg key_file)"/>
+    <param name="insecure" value="$(arg insecure)"/>
   </node>
 
   <node if="$(arg record)" name="recorder" pkg="rosbag" type="record"

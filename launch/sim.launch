@@ -26,8 +26,10 @@
   <arg name="multicast_group" default="" doc="empty: NatNet unicast; a group (239.255.42.99): multicast on the loopback"/>
   <arg name="up_axis" default="y" doc="Motive's streaming up axis the stub uses and the relay converts from: y or z"/>
   <arg name="stub_multicast" value="$(eval ('--multicast --multicast-group ' + arg('multicast_group')) if arg('multicast_group') else '')"/>
-  <arg name="key_file" default="$(optenv AIRGROUND_KEY_FILE)" doc="path of the command links' key file (keygen --out FILE; mode 0600): the stub and the bridge sign and check every frame; default: the environment's AIRGROUND_KEY_FILE (make run and the tests set their own); empty: unsigned links (a warning). A path, never the key"/>
+  <arg name="key_file" default="$(eval optenv('AIRGROUND_KEY_FILE', dirname() + '/../.keys/sim.key'))" doc="path of the command links' key file (keygen --out FILE; mode 0600): the stub and the bridge sign and check every frame; default: the environment's AIRGROUND_KEY_FILE (the tests set their own), else .keys/sim.key, the key make run makes for its simulation; empty: no key, and the stub and the bridge refuse to start unless insecure:=true. A path, never the key"/>
+  <arg name="insecure" default="false" doc="true: the stub and the bridge accept unsigned frames (old peers), with a warning; with key_file empty the links are unsigned, anyone on the machine can drive the simulated robots"/>
   <arg name="stub_key" value="$(eval ('--key-file ' + arg('key_file')) if arg('key_file') else '')"/>
+  <arg name="stub_insecure" value="$(eval '--insecure' if arg('insecure') else '')"/>
   <arg name="respawn" default="true" doc="respawn a controller that dies"/>
   <arg name="respawn_delay" default="0" doc="seconds roslaunch waits before it respawns a dead controller"/>
   <arg name="jammer" default="false" doc="the scenario has a jammer robot: bridge its /jammer/cmd_vel"/>
@@ -64,7 +66,7 @@
               --mocap-format $(arg mocap_format) --natnet-version $(arg natnet_version)
               --natnet-command-port $(arg natnet_command_port)
               --natnet-data-port $(arg natnet_data_port) --up-axis $(arg up_axis)
-              $(arg stub_multicast) $(arg stub_key) $(arg stub_args)"/>
+              $(arg stub_multicast) $(arg stub_key) $(arg stub_insecure) $(arg stub_args)"/>
 
   <node name="mocap_relay" pkg="airground_formation" type="mocap_relay">
     <param name="source" value="$(arg mocap_format)"/>
@@ -149,6 +151,7 @@
     <param name="port" value="$(arg command_port)"/>
     <param name="stop_drone" value="$(arg stop_drone)"/>
     <param name="key_file" value="$(arg key_file)"/>
+    <param name="insecure" value="$(arg insecure)"/>
     <rosparam if="$(arg jammer)" param="bodies">[drone, g1, g2, jammer]</rosparam>
   </node>
 

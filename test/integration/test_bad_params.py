@@ -2,7 +2,11 @@
 an error that names the parameter (and the node), instead of running on a wrong value."""
 
 import os
+import queue
+import signal
 import subprocess
+import threading
+import time
 
 import pytest
 
@@ -34,23 +38,86 @@ CASES = [
     ("teleop_joy", "enable_button", "-2", "~enable_button: must be an integer >= 0"),
     ("teleop_joy", "stop_button", "-1", "~stop_button: must be an integer >= 0"),
     ("tcp_bridge", "stop_drone", "crash", "~stop_drone: must be one of hover, land"),
+    ("tcp_bridge", "insecure", "maybe", "~insecure: must be true or false, got 'maybe'"),
+    ("tcp_bridge", "key_file", "/nonexistent/links.key",
+     "~key_file: key file /nonexistent/links.key: No such file or directory"),
     ("formation_supervisor", "agents", "yaml:[drone, g9]", "~agents: must be a non-empty list"),
     ("formation_supervisor", "record_topics", "yaml:{a: 1}", "~record_topics: must be a list"),
     ("formation_supervisor", "start_lead", "-1", "~start_lead: must be >= 0"),
 ]
 
 
+def _one_node(node, key, value, env):
+    """roslaunch of one_node.launch: NODE with the private parameter KEY set to VALUE (and,
+    for tcp_bridge, the ~key_file of AIRGROUND_KEY_FILE in ``env``, if any)."""
+    port = free_port()
+    env = dict(env, ROS_MASTER_URI="http://127.0.0.1:{}".format(port))
+    as_yaml = value.startswith("yaml:")
+    return ["roslaunch", "-p", str(port), LAUNCH, "type:=" + node, "key:=" + key,
+            "value:=" + value[5:] if as_yaml else "value:=" + value,
+            "yaml:={}".format(str(as_yaml).lower())], env
+
+
+def _run_to_its_end(node, key, value, env):
+    cmd, env = _one_node(node, key, value, env)
+    return subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          universal_newlines=True, timeout=90).stdout
+
+
+def _stopped(out):
+    return "/under_test" in out and ("process has died" in out or "exit code 2" in out)
+
+
 @pytest.mark.parametrize("node,key,value,message", CASES,
                          ids=["{}-{}".format(c[0], c[1]) for c in CASES])
 def test_bad_parameter_is_named_and_stops_the_node(node, key, value, message, ros_env):
-    port = free_port()
-    env = dict(ros_env, ROS_MASTER_URI="http://127.0.0.1:{}".format(port))
-    as_yaml = value.startswith("yaml:")
-    proc = subprocess.run(["roslaunch", "-p", str(port), LAUNCH, "type:=" + node, "key:=" + key,
-                           "value:=" + value[5:] if as_yaml else "value:=" + value,
-                           "yaml:={}".format(str(as_yaml).lower())], env=env,
-                          stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, universal_newlines=True, timeout=90)
-    assert message in proc.stdout, proc.stdout[-3000:]
-    assert "/under_test" in proc.stdout
-    assert "process has died" in proc.stdout or "exit code 2" in proc.stdout, proc.stdout[-2000:]
+    out = _run_to_its_end(node, key, value, ros_env)
+    assert message in out, out[-3000:]
+    assert "/under_test" in out
+    assert "process has died" in out or "exit code 2" in out, out[-2000:]
+
+
+def _without_key(ros_env):
+    env = dict(ros_env)
+    env.pop("AIRGROUND_KEY_FILE", None)   # one_node.launch gives the bridge no ~key_file
+    return env
+
+
+def test_tcp_bridge_with_neither_key_file_nor_insecure_names_both_and_stops(ros_env):
+    """Issue 31: unsigned links only when asked for. A valid parameter (~stop_drone), no
+    ~key_file, no ~insecure: the bridge ends at start with an error naming the two."""
+    out = _run_to_its_end("tcp_bridge", "stop_drone", "hover", _without_key(ros_env))
+    assert "neither ~key_file nor ~insecure: the command links are signed" in out, out[-3000:]
+    assert "key_file:=FILE, or insecure:=true" in out, out[-3000:]
+    assert _stopped(out), out[-2000:]
+
+
+def test_tcp_bridge_with_insecure_and_no_key_runs_unsigned_with_a_warning(ros_env):
+    """The same start with ~insecure true: the bridge runs, its links unsigned, and says so
+    (it is stopped once the line is there)."""
+    cmd, env = _one_node("tcp_bridge", "insecure", "true", _without_key(ros_env))
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            universal_newlines=True, start_new_session=True)
+    lines = queue.Queue()
+
+    def read():
+        for line in proc.stdout:
+            lines.put(line)
+        lines.put(None)   # the launch ended
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    seen, deadline = [], time.monotonic() + 60.0
+    try:
+        while not seen or "the command links are unsigned" not in seen[-1]:
+            try:
+                line = lines.get(timeout=max(0.01, deadline - time.monotonic()))
+            except queue.Empty:
+                pytest.fail("no 'unsigned' warning within 60 s:\n" + "".join(seen)[-3000:])
+            assert line is not None, "the launch ended:\n" + "".join(seen)[-3000:]
+            seen.append(line)
+    finally:
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=60)
+        reader.join(timeout=10)
+    assert "no ~key_file, ~insecure" in seen[-1], seen[-1]
+    assert not _stopped("".join(seen)), "".join(seen)[-3000:]

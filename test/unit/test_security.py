@@ -100,6 +100,33 @@ def test_nodes_and_launch_files_default_to_loopback():
                 assert default.startswith("127.0.0.1"), (launch, arg.get("name"), default)
 
 
+def test_signing_is_on_unless_asked_off():
+    """Issue 31: unsigned frames are refused unless --insecure. The peers' --insecure, the
+    bridge's ~insecure and the launch files' insecure default to off; a peer's command line
+    without a key is refused (test_cli_peers.py starts each), and so is the bridge
+    (test/integration/test_bad_params.py)."""
+    from airground_formation.station import signing
+    for argv in (["stub", "--scenario", "triangle_top"], ["jetbot"], ["drone-link"]):
+        args = cli.build_parser().parse_args(argv)
+        assert args.insecure is False and args.key_file is None, argv
+        with pytest.raises(signing.MissingKeyError):
+            signing.auth_from(args.key_file, args.insecure)
+    with open(os.path.join(ROOT, "src", "airground_formation", "ros", "tcp_bridge.py"),
+              encoding="utf-8") as handle:
+        assert 'params.param("insecure", False)' in handle.read()
+    for launch in ("sim.launch", "lab.launch"):
+        root = ET.parse(os.path.join(ROOT, "launch", launch)).getroot()
+        args = {a.get("name"): a.get("default") for a in root.iter("arg")}
+        assert args["insecure"] == "false", launch
+        bridge = next(n for n in root.iter("node") if n.get("type") == "tcp_bridge")
+        params = {p.get("name"): p.get("value") for p in bridge.iter("param")}
+        assert params["key_file"] == "$(arg key_file)" and \
+            params["insecure"] == "$(arg insecure)", (launch, params)
+    sim = ET.parse(os.path.join(ROOT, "launch", "sim.launch")).getroot()
+    stub = next(n for n in sim.iter("node") if n.get("type") == "stub")
+    assert "$(arg stub_key)" in stub.get("args") and "$(arg stub_insecure)" in stub.get("args")
+
+
 def test_frames_are_bounded():
     assert protocol.MAX_FRAME <= 256
     with pytest.raises(protocol.BadLength):

@@ -36,30 +36,44 @@ def peer_addresses(bodies, host, port):
     return addresses
 
 
-def link_key():
-    """The key of ~key_file (a path; '': no key, the links unsigned, with a warning); a key
-    file that cannot be used ends the node naming it and why (its mode, its content)."""
+def link_auth():
+    """The links' signing (:class:`~airground_formation.station.signing.Auth`) of
+    ~key_file (a path) and ~insecure (a bool). A bridge given neither ends, as on a bad
+    parameter, with an error that names the two; a key file that cannot be used ends it
+    naming the file and why (its mode, its content); ~insecure without a key: unsigned
+    links, with a warning."""
     path = params.param("key_file", "") or ""
+    insecure = params.param("insecure", False)
+    if not isinstance(insecure, bool):
+        fatal(rospy.get_name(), ConfigError("~insecure", "must be true or false, got {!r}".format(
+            insecure)))
     try:
-        key = signing.load_key(path) if path else None
+        auth = signing.auth_from(path, insecure, key_option="~key_file",
+                                 insecure_option="~insecure")
+    except signing.MissingKeyError as exc:
+        fatal(rospy.get_name(), "{} (sim.launch, lab.launch: key_file:=FILE, or "
+              "insecure:=true)".format(exc))
     except AirGroundError as exc:
         fatal(rospy.get_name(), ConfigError("~key_file", str(exc)))
-    if key is None:
-        rospy.logwarn("tcp_bridge: no ~key_file: the command links are unsigned; a robot "
-                      "that has a key refuses them (docs/protocol.md, 'Signed frames')")
+    if auth.key is None:
+        rospy.logwarn("tcp_bridge: no ~key_file, ~insecure: the command links are unsigned; "
+                      "a robot that has a key refuses them (docs/protocol.md, 'Signed frames')")
     else:
-        rospy.loginfo("tcp_bridge: command links signed with the key of %s", path)
-    return key
+        rospy.loginfo("tcp_bridge: command links signed with the key of %s%s", path,
+                      " (~insecure: unsigned frames from the robots accepted too)"
+                      if insecure else "")
+    return auth
 
 
-def robot_links(addresses, key=None):
+def robot_links(addresses, auth):
     """{body: RobotLink} to ``addresses``, reconnecting with ~min_backoff..~max_backoff,
-    signed with ``key`` (None: unsigned)."""
+    each signed as ``auth`` says (an Auth of its own per link, with the same key and
+    ~insecure, so that each link counts its own refusals)."""
     backoff = (params.number("min_backoff", 0.1, positive=True),
                params.number("max_backoff", 2.0, positive=True))
     try:
         return {b: RobotLink(b, host, port, min_backoff=backoff[0], max_backoff=backoff[1],
-                             auth=signing.Auth(key))
+                             auth=signing.Auth(auth.key, insecure=auth.insecure))
                 for b, (host, port) in addresses.items()}
     except ValueError as exc:
         fatal(rospy.get_name(), ConfigError("~min_backoff/~max_backoff", str(exc)))
@@ -188,7 +202,7 @@ def main() -> None:
     host, port = params.param("host", "127.0.0.1"), params.port("port", 7410)
     bodies = params.bodies(["drone", "g1", "g2"])
     addresses = peer_addresses(bodies, host, port)
-    links = robot_links(addresses, link_key())
+    links = robot_links(addresses, link_auth())
     stop_drone = params.choice("stop_drone", "hover", ("hover", "land"))
     bridge = Bridge(bodies, links, addresses, stop_drone)
     bridge.subscribe()
