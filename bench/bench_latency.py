@@ -38,7 +38,7 @@ level; the pose trigger's figures under "pose_trigger").
 
 The command links are signed as make run's (docs/protocol.md, "Signed frames"): with
 ``--key-file FILE``, or a key the bench makes in its work folder; ``--unsigned`` measures
-them without signing.
+them without signing (the stub and the bridge then run as with ``--insecure``).
 
 Usage: python bench/bench_latency.py [--commands 1200] [--rate 1] [--triggers timer,pose]
            [--no-hog] [--no-anchor] [--scenario triangle_top] [--json OUT.json]
@@ -468,10 +468,17 @@ def run_launch(args, trigger, workdir, env0):
                ROS_IP="127.0.0.1")
     group = Group()
     phase_s = args.commands * CONTROL_PERIOD / args.rate * 1.15 + 2.0   # wall s per phase
+    # --unsigned: both ends asked for it (a peer with neither a key nor --insecure refuses
+    # to start), and sim.launch's key_file empty (roslaunch drops an empty key_file:=; the
+    # environment's AIRGROUND_KEY_FILE, its default, is emptied instead)
+    unsigned = not args.key_file
+    if unsigned:
+        env["AIRGROUND_KEY_FILE"] = ""
     try:
         from airground_formation.station.signing import auth_from
         server = make_stub(args.scenario, args.rate, command_port, mocap_port,
-                           (nat_cmd, nat_data), args.seed, auth_from(args.key_file))
+                           (nat_cmd, nat_data), args.seed,
+                           auth_from(args.key_file, insecure=unsigned))
         launch = group.start(
             ["roslaunch", "-p", str(master_port), "airground_formation", "sim.launch",
              "stub:=false", "publish_steps:=true", "trigger:=" + trigger,
@@ -479,7 +486,7 @@ def run_launch(args, trigger, workdir, env0):
              "command_port:={}".format(server.port), "mocap_port:={}".format(mocap_port),
              "natnet_command_port:={}".format(nat_cmd),
              "natnet_data_port:={}".format(nat_data), "respawn:=false",
-             "key_file:=" + (args.key_file or "")],
+             "insecure:=true" if unsigned else "key_file:=" + args.key_file],
             env, os.path.join(wd, "roslaunch.log"))
         if not wait_master(uri):
             raise RuntimeError("the master on port {} did not come up".format(master_port))
@@ -562,6 +569,11 @@ def run_launch(args, trigger, workdir, env0):
         fig["rospy_two_hop_ms"] = summary_ms([lat for w, lat in anchor if t0 <= w <= t1])
         fig["wall_s"] = round(t1 - t0, 1)
         out[kind] = fig
+    # the figures are those of signed links: every frame the stub used was signed
+    links = server.auth.counters
+    log("{}: the stub's command links: {}".format(trigger, links.summary()))
+    if not unsigned and (links.signed == 0 or links.insecure or links.refused):
+        raise RuntimeError("the command links did not run signed: " + links.summary())
     return out
 
 
@@ -722,6 +734,7 @@ def main(argv=None):
             pose["loaded"] = headline(results["pose"]["loaded"])
         flat["pose_trigger"] = pose
     flat["rate"] = args.rate
+    flat["signed"] = bool(args.key_file)
     missed = [k for k, met in flat["targets_met"].items() if not met]
     print("bench_latency: targets (trigger {}, unloaded) {}".format(
         flat["trigger"], "met" if not missed else "MISSED: " + ", ".join(missed)))

@@ -132,6 +132,12 @@ def main(argv=None):
     env = dict(os.environ)
     rows = []
     with tempfile.TemporaryDirectory() as workdir:
+        # the command links signed, as make run's: sim.launch's key_file defaults to
+        # AIRGROUND_KEY_FILE (a peer without a key would refuse to start)
+        if not env.get("AIRGROUND_KEY_FILE"):
+            from airground_formation.station.signing import write_key
+            env["AIRGROUND_KEY_FILE"] = os.path.join(workdir, "links.key")
+            write_key(env["AIRGROUND_KEY_FILE"])
         for k in range(args.runs):
             shape = SHAPES[k % len(SHAPES)]
             delays = [rng.uniform(0.0, args.max_delay) for _ in range(3)]

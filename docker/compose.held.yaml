@@ -18,4 +18,5 @@ services:
         drone_peer:=stub:7410 g1_peer:=stub:7410 g2_peer:=stub:7410
         mocap_bind:=0.0.0.0 mocap_port:=7411
         natnet_server:=stub multicast_group:=unicast
+        key_file:=/keys/fleet.key
         auto_start:=true hold_time:=${HOLD_TIME:-5}

@@ -11,6 +11,9 @@
 #
 # SCENARIO must name the same shipped scenario for the stub and the station; the
 # default is a Section 5 one, since lab.launch uses the experimental gains.
+# The command links are signed (docs/protocol.md, "Signed frames"): the master writes a new
+# key into the volume 'keys' (/keys/fleet.key, mode 0600) before its roscore starts, and
+# the stub and the station, which wait for the master to answer (its healthcheck), read it.
 # No top-level 'name' (Debian's docker-compose 1.29 refuses it): the project name is given
 # with -p. scripts/docker-compose-check.sh runs it until the formation has held (README,
 # "Docker"). Checked by test/unit/test_deploy_files.py.
@@ -21,16 +24,30 @@ x-airground: &airground
     dockerfile: docker/Dockerfile
   image: airground_formation:latest
   stop_signal: SIGINT
+  volumes:
+    - keys:/keys
 
 services:
   master:
     <<: *airground
-    command: ["roscore"]
+    command:
+      - bash
+      - -c
+      - >-
+        source scripts/env.sh &&
+        python -m airground_formation keygen --out /keys/fleet.key --force &&
+        exec roscore
     environment:
       ROS_MASTER_URI: http://master:11311
       ROS_HOSTNAME: master
     expose:
       - "11311"
+    healthcheck:
+      # the master answers: its roscore runs, so this run's key is written
+      test: [CMD, .venv/bin/python, -c, "import xmlrpc.client as x; x.ServerProxy('http://master:11311').getPid('/healthcheck')"]
+      interval: 2s
+      timeout: 5s
+      retries: 60
 
   stub:
     <<: *airground
@@ -51,12 +68,17 @@ services:
       - "7411"
       - --log-level
       - INFO
+      - --key-file
+      - /keys/fleet.key
     environment:
       ROS_MASTER_URI: http://master:11311
       ROS_HOSTNAME: stub
     expose:
       - "7410/tcp"
       - "1510/udp"
+    depends_on:
+      master:
+        condition: service_healthy
 
   station:
     <<: *airground
@@ -70,6 +92,7 @@ services:
         drone_peer:=stub:7410 g1_peer:=stub:7410 g2_peer:=stub:7410
         mocap_bind:=0.0.0.0 mocap_port:=7411
         natnet_server:=stub multicast_group:=unicast
+        key_file:=/keys/fleet.key
     environment:
       ROS_MASTER_URI: http://master:11311
       ROS_HOSTNAME: station
@@ -78,6 +101,9 @@ services:
       - "1511/udp"
     depends_on:
       master:
-        condition: service_started
+        condition: service_healthy
       stub:
         condition: service_started
+
+volumes:
+  keys: {}

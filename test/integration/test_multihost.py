@@ -233,6 +233,7 @@ def test_formation_across_two_hosts(ros_env, netns_pair, tmp_path):
     station_env = _host_env(ros_env, tmp_path, STATION_IP)
     robots_env = _host_env(ros_env, tmp_path, ROBOTS_IP)
     peer = "{}:{}".format(ROBOTS_IP, COMMAND_PORT)
+    key = ros_env["AIRGROUND_KEY_FILE"]   # the links signed: the stub and the bridge share it
     t0 = time.time()
     start = time.monotonic()
     launch = pair.start(pair.station, "lab_launch", [
@@ -240,11 +241,13 @@ def test_formation_across_two_hosts(ros_env, netns_pair, tmp_path):
         "mocap_bind:=" + STATION_IP, "mocap_port:={}".format(MOCAP_PORT),
         "natnet_server:=" + ROBOTS_IP, "multicast_group:=unicast",   # NatNet unicast from the stub
         "drone_peer:=" + peer, "g1_peer:=" + peer, "g2_peer:=" + peer,
-        "hold_time:={}".format(LAUNCH_HOLD), "auto_start:=true"], station_env)
+        "hold_time:={}".format(LAUNCH_HOLD), "auto_start:=true", "key_file:=" + key],
+        station_env)
     stub = pair.start(pair.robots, "stub", [
         sys.executable, "-m", "airground_formation", "stub", "--scenario", SCENARIO,
         "--host", ROBOTS_IP, "--command-port", str(COMMAND_PORT), "--mocap-host", STATION_IP,
-        "--mocap-port", str(MOCAP_PORT), "--log-level", "INFO", "--duration", "300"], robots_env)
+        "--mocap-port", str(MOCAP_PORT), "--log-level", "INFO", "--duration", "300",
+        "--key-file", key], robots_env)
     checker = pair.start(pair.robots, "checker", [
         sys.executable, "-c", CHECKER, str(HOLD), str(FORMATION_TIMEOUT), peer,
         ",".join(BODIES)], robots_env)
@@ -298,6 +301,12 @@ def test_formation_across_two_hosts(ros_env, netns_pair, tmp_path):
                       stub_out)
     assert stats and int(stats.group(1)) >= 3 and int(stats.group(2)) > 100, stub_out
     assert int(stats.group(3)) == 0, stub_out
+    # every command frame that crossed was signed with the fleet's key, none refused
+    assert "stub: signed link (HMAC-SHA256, unsigned frames refused)" in stub_out, stub_out
+    signed = re.search(r"stub: command links: signed (\d+) accepted, (\d+) unsigned accepted, "
+                       r"refused (\d+) ", stub_out)
+    assert signed and int(signed.group(1)) > 100 and signed.group(2) == "0" and \
+        signed.group(3) == "0", stub_out
     print("multihost: formation held {:.1f} s seen from {} {:.1f} s after the start (t_bar "
           "{:.2f} s from the first command; monitor's t_bar {} s); wall {:.1f} s".format(
               HOLD, ROBOTS_IP, result["reached_at"] - t0, t_bar, held.group(2),

@@ -7,10 +7,12 @@ The driver is a real process started here (``--listen 127.0.0.1:0``: it prints t
 bound on standard error). Waits are on messages and output lines, with deadlines."""
 
 import math
+import os
 import re
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 import unittest
@@ -19,6 +21,7 @@ import rospy
 import rostest
 from geometry_msgs.msg import Twist
 
+from airground_formation.station import signing
 from airground_formation.station.links import RobotLink
 
 TOPIC = "/jetbot_test/cmd_vel"
@@ -55,9 +58,15 @@ class Recorder:
 
 class Driver:
     def __init__(self, *options):
+        # the link signed with a key of the test's own (the driver refuses to start keyless)
+        self.keys = tempfile.TemporaryDirectory(prefix="check_jetbot_ros_")
+        key_file = os.path.join(self.keys.name, "fleet.key")
+        signing.write_key(key_file)
+        self.key = signing.load_key(key_file)
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "airground_formation", "jetbot", "--backend", "ros",
-             "--topic", TOPIC, "--listen", "127.0.0.1:0", "--body", "g1"] + list(options),
+             "--topic", TOPIC, "--listen", "127.0.0.1:0", "--body", "g1",
+             "--key-file", key_file] + list(options),
             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, universal_newlines=True)
         self.err = []
         self.cond = threading.Condition()
@@ -101,7 +110,7 @@ class JetbotRosBackendTest(unittest.TestCase):
                                 "connected to the subscriber")
                 time.sleep(0.05)
             mark = len(driver.err)
-            link = RobotLink("g1", "127.0.0.1", driver.port)
+            link = RobotLink("g1", "127.0.0.1", driver.port, auth=signing.Auth(driver.key))
             while not link.poll():
                 self.assertLess(time.monotonic(), deadline, "the link did not come up")
                 time.sleep(0.01)

@@ -537,6 +537,16 @@ def test_a_peer_with_neither_key_nor_insecure_is_refused_naming_both(tmp_path):
     assert "keygen --out {}".format(tmp_path / "missing") in str(err.value)
 
 
+def test_the_live_runs_key_is_one_the_peers_take(tmp_path):
+    """live/runs.py writes its runs' key itself (the live layer may not import this one):
+    the same format and mode as keygen's, a new key each time."""
+    from airground_formation.live.runs import links_key
+    first = signing.load_key(links_key(str(tmp_path)))
+    path = links_key(str(tmp_path))
+    assert stat.S_IMODE(os.stat(path).st_mode) == 0o600
+    assert len(signing.load_key(path)) == signing.KEY_SIZE and signing.load_key(path) != first
+
+
 def test_the_timestamp_follows_the_wall_clock_and_never_goes_back():
     t = [1000.0]
     session = signing.Session(signing.Auth(KEY), "client", bytes(16), clock=lambda: t[0])

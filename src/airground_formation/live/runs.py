@@ -169,6 +169,21 @@ def read_run(path: str, scenario: str) -> Dict[str, Any]:
             "min_d12": round(res.min_center_distance_12, 4)}
 
 
+def links_key(folder: str) -> str:
+    """A new key for a run's command links, in ``folder`` (the stub and the bridge refuse
+    to start without one; docs/protocol.md, "Signed frames"): 32 random bytes as 64 hex
+    digits and a newline, mode 0600, the format of station.signing.write_key, which this
+    layer may not import."""
+    path = os.path.join(folder, "links.key")
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    try:
+        os.fchmod(fd, 0o600)
+        os.write(fd, (os.urandom(32).hex() + "\n").encode("ascii"))
+    finally:
+        os.close(fd)
+    return path
+
+
 def run_live(scenario: str, seed: int, rate: float, workdir: str,
              env: Optional[Mapping[str, str]] = None, keep: bool = False) -> LiveRun:
     """Launch, record and read back one run of ``scenario`` with stub seed ``seed`` at
@@ -184,6 +199,8 @@ def run_live(scenario: str, seed: int, rate: float, workdir: str,
     env = dict(os.environ if env is None else env,
                ROS_MASTER_URI="http://127.0.0.1:{}".format(master),
                ROS_HOME=os.path.join(run_dir, "ros_home"))
+    if not env.get("AIRGROUND_KEY_FILE"):   # sim.launch's key_file: the links signed
+        env["AIRGROUND_KEY_FILE"] = links_key(run_dir)
     sc = load_scenario(scenario)
     cmd = ["roslaunch", "-p", str(master), "airground_formation", "sim.launch"] + \
         launch_args(scenario, seed, rate, run_dir, ports)
