@@ -31,6 +31,7 @@
   <arg name="hold_time" default="0" doc="end the launch once the formation held this long (s); 0: never"/>
   <arg name="duration" default="0" doc="end the launch after this many seconds of formation data; 0: never"/>
   <arg name="guard" default="true" doc="the collision guard on the robots' commands (beyond the paper; docs/safety.md)"/>
+  <arg name="avoidance" default="" doc="between the ground robots: paper (the APF (26)-(28); G2 yields to G1 in the guard) or safe (no repulsion between the robots, a circulation, the reciprocal guard: every feasible shape forms; needs guard:=true; docs/safety.md); empty: the scenario's avoidance key (paper when it has none)"/>
   <arg name="auto_start" default="false" doc="false: the operator starts with 'rosservice call /formation/start' once every agent is ready; true: start as soon as they are"/>
   <arg name="stop_drone" default="hover" doc="what the drone does on /formation/stop: hover or land"/>
   <arg name="key_file" default="" doc="path of the fleet's key file (keygen --out FILE; mode 0600), the one the robots' --key-file reads: the bridge signs every command frame; empty: the bridge refuses to start unless insecure:=true. A path, never the key"/>
@@ -67,6 +68,7 @@
     <param name="mode" value="$(arg mode)"/>
     <param name="stale_timeout" value="$(arg stale_timeout)"/>
     <param name="guard" value="$(arg guard)"/>
+    <param name="avoidance" type="str" value="$(arg avoidance)"/>
   </node>
   <node name="g2_controller" pkg="airground_formation" type="ground_controller" respawn="true">
     <param name="role" value="g2"/>
@@ -75,6 +77,7 @@
     <param name="mode" value="$(arg mode)"/>
     <param name="stale_timeout" value="$(arg stale_timeout)"/>
     <param name="guard" value="$(arg guard)"/>
+    <param name="avoidance" type="str" value="$(arg avoidance)"/>
   </node>
   <node name="formation_supervisor" pkg="airground_formation" type="formation_supervisor"
         output="screen">

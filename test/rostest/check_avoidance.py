@@ -14,15 +14,14 @@ import rospy
 import rostest
 
 from airground_formation.msg import FormationError, ObstacleDistances
-from airground_formation.study.scenario import load_scenario
 from airground_formation.study.simulation import make_setup, simulate
-from faultcheck import FleetLog
+from faultcheck import FleetLog, live_scenario
 
 
 class AvoidanceTest(unittest.TestCase):
     def test_cones_avoided_and_formation_reached(self):
         rospy.init_node("check_avoidance")
-        scenario = load_scenario(rospy.get_param("~scenario"))
+        scenario = live_scenario(rospy.get_param("~scenario"))
         hold = float(rospy.get_param("~hold", 1.0))
         d_safe = float(rospy.get_param("~d_safe", 0.13))
         tolerance = float(rospy.get_param("~tolerance", 0.5))

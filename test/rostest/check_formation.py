@@ -14,6 +14,7 @@ import math
 import sys
 import time
 import unittest
+from dataclasses import replace
 
 import rospy
 import rostest
@@ -22,8 +23,10 @@ from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 
 from airground_formation.msg import FormationError
-from airground_formation.study.scenario import load_scenario
+from airground_formation.study.scenario import load_scenario, with_avoidance
 from airground_formation.study.simulation import make_setup, simulate
+
+from faultcheck import live_scenario
 
 
 class FormationTest(unittest.TestCase):
@@ -35,9 +38,18 @@ class FormationTest(unittest.TestCase):
         sim_span = float(rospy.get_param("~sim_span", 0.0))
         max_wall = float(rospy.get_param("~max_wall", 0.0))
         formation = bool(rospy.get_param("~formation", True))
-        scenario = load_scenario(name)
+        scenario = live_scenario(name)
         offline = simulate(make_setup(scenario, "ideal"))[0]
         self.assertIsNotNone(offline.t_bar, "the offline study does not settle")
+        if rospy.get_param("~paper_fails", False):
+            # a start the paper's method cannot form: with its guard, both robots are held
+            # with no safe command (a deadlock); without, they collide
+            self.assertEqual(scenario.avoidance, "safe")
+            paper = with_avoidance(load_scenario(name), "paper")
+            guarded = simulate(make_setup(replace(paper, guard=True), "ideal"))[0]
+            self.assertIsNone(guarded.t_bar, "the paper's guard forms this start")
+            self.assertGreaterEqual(guarded.guard_infeasible_s, 2.0)
+            self.assertTrue(simulate(make_setup(paper, "ideal"))[0].collided)
         tf_buffer = tf2_ros.Buffer()
         tf2_ros.TransformListener(tf_buffer)
         # the newest pose of each body, replaced whole (one assignment) by its callback

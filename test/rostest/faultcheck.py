@@ -10,9 +10,18 @@ import rospy
 from geometry_msgs.msg import PoseStamped, Twist
 
 from airground_formation.msg import AttitudeCommand, ControlStep, FormationError
+from airground_formation.study.scenario import load_scenario, with_avoidance
 
 BODIES = ("drone", "g1", "g2")
 G = 9.81
+
+
+def live_scenario(name):
+    """The scenario in the avoidance mode the controllers run (their ~avoidance, set by
+    sim.launch's avoidance:=; empty: the scenario's own), for the offline comparison."""
+    scenario = load_scenario(name)
+    mode = rospy.get_param("/g1_controller/avoidance", "") or scenario.avoidance
+    return with_avoidance(scenario, mode)
 
 
 def velocity_of(poses, t0, t1):

@@ -21,6 +21,13 @@ commands (core/guard.py, beyond the paper: off by default, and in the paper's re
 the JSON then gains guard_active_s (time during which the guard changed a command) and
 guard_infeasible_s (time during which it found no safe command and stopped a robot).
 
+--avoidance paper|safe (overrides the scenario's avoidance key) chooses what acts between
+the ground robots: paper, the APF (26)-(28) (G2 pushed by G1; the default); safe
+(core/avoidance.py, beyond the paper), no repulsion between the robots, a circulation about
+the other robot while its centre blocks the way to the goal, and the guard in reciprocal
+form (it turns the guard on). Either way a formation whose points R are closer than
+2 (d_Safe + R) + 0.03 = 0.65 m is refused (docs/safety.md, 'The safe mode').
+
 --drone-bias ROLL,PITCH (rad) adds a constant attitude trim bias to the attitude the drone
 flies, --drone-wind AX,AY (m/s^2, world frame) a steady wind's acceleration (beyond the
 paper; they override the scenario's drone_bias / drone_wind). With the paper's PD law the
@@ -46,6 +53,7 @@ examples:
   %(prog)s --scenario triangle_right --mode disturbed --runs 1000 --json
   %(prog)s --scenario my_scenario.yaml --gains my_gains.yaml --bag run.bag
   %(prog)s --scenario line_segment --start-delay g1=1.0 --guard --json
+  %(prog)s --scenario line_segment --avoidance safe
   %(prog)s --scenario exp_triangle_top --drone-bias 0.02,0.0 --json
   %(prog)s --scenario exp_triangle_top --drone-bias 0.02,0.0 \
       --gains config/gains_experiment_integral.yaml --json
@@ -128,6 +136,9 @@ def run(args: argparse.Namespace) -> int:
         from dataclasses import replace
         scenario = replace(scenario, guard=scenario.guard or args.guard,
                            start_delay=parse_start_delays(args.start_delay, scenario.start_delay))
+    if args.avoidance is not None:
+        from airground_formation.study.scenario import with_avoidance
+        scenario = with_avoidance(scenario, args.avoidance)
     setup = make_setup(scenario, args.mode, gains_path=args.gains,
                        disturbance_variance=args.variance)
     if args.full_drone:
@@ -147,6 +158,8 @@ def run(args: argparse.Namespace) -> int:
     header = "scenario {} ({}), mode {}, gains {}".format(
         scenario.name, display_path(scenario.source), setup.mode,
         display_path(args.gains or scenario.gains_path))
+    if scenario.avoidance != "paper":
+        header += ", avoidance {}".format(scenario.avoidance)
     if setup.mode == "disturbed":
         header += ", noise {} (V = {:g})".format(
             setup.noise_reading.label,
@@ -208,6 +221,9 @@ def register(sub) -> None:
                      help="start that agent's controller late (drone, g1, g2; repeatable)")
     sim.add_argument("--guard", action="store_true",
                      help="collision guard on the robots' commands (beyond the paper)")
+    sim.add_argument("--avoidance", choices=("paper", "safe"), default=None,
+                     help="between the robots: paper (the APF; default: the scenario's) or "
+                          "safe (no repulsion, circulation, reciprocal guard)")
     sim.add_argument("--drone-bias", metavar="ROLL,PITCH",
                      help="drone attitude trim bias, rad (beyond the paper)")
     sim.add_argument("--drone-wind", metavar="AX,AY",

@@ -18,10 +18,20 @@ when installed and ``AIRGROUND_NO_NUMBA`` is not set (otherwise :func:`jit` retu
 function itself). numba's on-disk cache is used where the package's folder is writable
 (or ``NUMBA_CACHE_DIR`` is set): the copies keep the functions' code objects, hence
 their source files, so a second process loads the compiled kernel from the cache.
+
+numba checks a cached function against its own source file only, not its callees': a
+kernel cached before an edit of ``control.py`` would still run the old law. So before
+the first compilation of a process, :func:`jit` compares a fingerprint of every module
+holding registered functions (path, size, modification time) with the one stored beside
+the cache, and drops the package's cached code when they differ
+(:func:`drop_stale_cache`).
 """
 
+import glob
+import hashlib
 import importlib.util
 import os
+import sys
 import threading
 import types
 
@@ -127,6 +137,70 @@ def _compile(func, numba):
     return dispatcher
 
 
+_FINGERPRINT_FILE = "airground_numba.fingerprint"
+_CHECKED = []    # [True] once this process has checked the cache
+
+
+def _sources():
+    out = []
+    for name in sorted(_MODULES):
+        path = getattr(sys.modules.get(name), "__file__", None)
+        if path:
+            out.append(os.path.abspath(path))
+    return out
+
+
+def _cache_dirs(sources):
+    """The folders where numba keeps the cached code of these source files."""
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    dirs = set()
+    for path in sources:
+        folder = os.path.dirname(path)
+        dirs.add(os.path.join(folder, "__pycache__"))
+        if root:   # numba mirrors the source's absolute path below NUMBA_CACHE_DIR
+            dirs.add(os.path.join(root, os.path.splitdrive(folder)[1].lstrip(os.sep)))
+    return sorted(dirs)
+
+
+def drop_stale_cache() -> bool:
+    """Drop the package's numba cache when a module holding registered functions changed
+    since it was written (see the module docstring). Returns True when it dropped it."""
+    sources = _sources()
+    digest = hashlib.sha256()
+    for path in sources:
+        try:
+            st = os.stat(path)
+        except OSError:
+            continue
+        digest.update("{}\0{}\0{}\n".format(path, st.st_size, st.st_mtime_ns).encode())
+    fingerprint = digest.hexdigest()
+    dirs = _cache_dirs(sources)
+    stamp_dir = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
+        os.path.dirname(os.path.abspath(__file__)), "__pycache__")
+    stamp = os.path.join(stamp_dir, _FINGERPRINT_FILE)
+    try:
+        with open(stamp) as fh:
+            if fh.read().strip() == fingerprint:
+                return False
+    except OSError:
+        pass
+    stems = {os.path.splitext(os.path.basename(p))[0] for p in sources}
+    for folder in dirs:
+        for cached in glob.glob(os.path.join(folder, "*.nb[ic]")):
+            if os.path.basename(cached).split(".", 1)[0] in stems:
+                try:
+                    os.remove(cached)
+                except OSError:
+                    pass
+    try:
+        os.makedirs(stamp_dir, exist_ok=True)
+        with open(stamp, "w") as fh:
+            fh.write(fingerprint + "\n")
+    except OSError:
+        pass
+    return True
+
+
 def jit(func):
     """The numba-compiled copy of the registered function ``func``, whose callees are
     compiled copies too (built on the first call, then memoised); ``func`` itself when
@@ -138,6 +212,9 @@ def jit(func):
     if func not in _REGISTERED:
         raise ValueError("{} is not registered with @elementwise".format(func.__qualname__))
     with _LOCK:
+        if not _CHECKED:
+            drop_stale_cache()
+            _CHECKED.append(True)
         return _compile(func, numba)
 
 

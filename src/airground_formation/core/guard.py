@@ -155,8 +155,8 @@ def _in_box(v, w, v_max, omega_max):
 
 @elementwise
 def _solve(x, y, theta, v0, w0, others_x, others_y, others_vx, others_vy, others_heading,
-           others_speed, others_limit, others_margin, margin_scale, v_max, omega_max, rate,
-           projection, omega_weight):
+           others_speed, others_limit, others_margin, others_share, margin_scale, v_max,
+           omega_max, rate, projection, omega_weight):
     """The QP of the module docstring with limits limit + margin_scale * margin.
 
     Returns (v, omega, feasible); (0, 0, False) when no candidate is feasible.
@@ -169,11 +169,13 @@ def _solve(x, y, theta, v0, w0, others_x, others_y, others_vx, others_vy, others
     b = [0.0] * (n + 4)
     m = 0
     for k in range(n):
-        row_v, row_w, row_b, _ = barrier_row(x, y, theta, others_x[k], others_y[k],
+        row_v, row_w, row_b, h_k = barrier_row(x, y, theta, others_x[k], others_y[k],
                                              others_vx[k], others_vy[k], others_heading[k],
                                              others_speed[k],
                                              others_limit[k] + margin_scale * others_margin[k],
                                              projection, rate)
+        # a body that keeps its own share of the pair's barrier (shared_guard_command)
+        row_b = max(row_b, -others_share[k] * rate * h_k)
         if -abs(row_v) * v_max - abs(row_w) * omega_max >= row_b:
             continue
         av[m] = row_v
@@ -230,10 +232,11 @@ def _solve(x, y, theta, v0, w0, others_x, others_y, others_vx, others_vy, others
 
 
 @elementwise
-def guard_command(x, y, theta, v_nom, omega_nom, others_x, others_y, others_vx, others_vy,
-                  others_heading, others_speed, others_limit, others_margin, v_max, omega_max,
-                  dt, gain, projection, omega_weight):
-    """The safe command closest to (v_nom, omega_nom); see the module docstring.
+def shared_guard_command(x, y, theta, v_nom, omega_nom, others_x, others_y, others_vx,
+                         others_vy, others_heading, others_speed, others_limit, others_margin,
+                         others_share, v_max, omega_max, dt, gain, projection, omega_weight):
+    """The safe command closest to (v_nom, omega_nom), each body with a share (below);
+    :func:`guard_command` is this with every share 1.
 
     x, y, theta: the robot's own pose (centre of rotation, heading), world frame. v_nom,
     omega_nom: the paper's command after (24), (27)-(28), the FL inverse (2) and the
@@ -243,7 +246,15 @@ def guard_command(x, y, theta, v_nom, omega_nom, others_x, others_y, others_vx, 
     can, to yield first; 0 for none). v_max, omega_max: the box of Section 4. dt: the
     control step (s). gain: gamma of (G) in 1/s, used as min(gain, 1/dt). projection: l >= 0
     (m; 0 = the constraint on the centres directly). omega_weight: w of the cost (m^2; R^2
-    measures the change of the paper's u at the point R).
+    measures the change of the paper's u at the point R). others_share: 1-D array, per
+    body, the share s of the pair's barrier this robot keeps: 1 for a body that does
+    nothing for the pair (a cone, the jammer, the paper's rule between the robots), 1/2 for
+    another robot that runs the same filter (the safe mode's reciprocal guard). The row of
+    a body becomes a_v v + a_omega omega >= max(b, -s gamma h): while the other robot
+    approaches no faster than its own share allows, this robot keeps only its share;
+    beyond, it takes the excess (a robot whose controller died and which coasts until its
+    watchdog stops it). Summing the two robots' rows, dh/dt >= -gamma h for the pair in
+    either case, the condition (G) of the module docstring.
 
     The QP is solved with the limits widened by the margins; when that has no solution,
     with the bare limits; when that has none either, the robot stops.
@@ -256,8 +267,8 @@ def guard_command(x, y, theta, v_nom, omega_nom, others_x, others_y, others_vx, 
     w0 = min(max(omega_nom, -omega_max), omega_max)
     rate = min(gain, 1.0 / dt)
     v, w, ok = _solve(x, y, theta, v0, w0, others_x, others_y, others_vx, others_vy,
-                      others_heading, others_speed, others_limit, others_margin, 1.0, v_max,
-                      omega_max, rate, projection, omega_weight)
+                      others_heading, others_speed, others_limit, others_margin, others_share,
+                      1.0, v_max, omega_max, rate, projection, omega_weight)
     if not ok:
         widened = False
         for k in range(others_margin.shape[0]):
@@ -266,11 +277,24 @@ def guard_command(x, y, theta, v_nom, omega_nom, others_x, others_y, others_vx, 
         if widened:
             v, w, ok = _solve(x, y, theta, v0, w0, others_x, others_y, others_vx,
                               others_vy, others_heading, others_speed, others_limit,
-                              others_margin, 0.0, v_max, omega_max, rate, projection,
-                              omega_weight)
+                              others_margin, others_share, 0.0, v_max, omega_max, rate,
+                              projection, omega_weight)
     if not ok:
         return 0.0, 0.0, True, False
     return v, w, (v != v_nom) or (w != omega_nom), True
+
+
+@elementwise
+def guard_command(x, y, theta, v_nom, omega_nom, others_x, others_y, others_vx, others_vy,
+                  others_heading, others_speed, others_limit, others_margin, v_max, omega_max,
+                  dt, gain, projection, omega_weight):
+    """The safe command closest to (v_nom, omega_nom); see the module docstring and
+    :func:`shared_guard_command` (this is it with every body's share 1: each robot keeps
+    the whole of each barrier). Returns (v, omega, active, feasible)."""
+    return shared_guard_command(x, y, theta, v_nom, omega_nom, others_x, others_y, others_vx,
+                                others_vy, others_heading, others_speed, others_limit,
+                                others_margin, np.ones(others_x.shape[0]), v_max, omega_max,
+                                dt, gain, projection, omega_weight)
 
 
 def guard_limits(role: str, n_obstacles: int, d_safe: float, obstacle_radius: float,

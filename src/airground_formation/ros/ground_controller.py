@@ -13,6 +13,7 @@ import rospy
 from geometry_msgs.msg import PoseStamped, Twist
 from std_msgs.msg import Bool
 
+from airground_formation.core.avoidance import check_formation, formation_pairs
 from airground_formation.core.control import GroundLimits
 from airground_formation.msg import ObstacleArray
 from airground_formation.ros import params
@@ -47,7 +48,9 @@ class GroundAgent(ControllerAgent):
         if not ok:
             rospy.logwarn_throttle(2.0, "%s: input pose stale, stopping", role)
         elif core.guard is not None and not core.guard_feasible:
-            rospy.logwarn_throttle(1.0, "%s: guard: no safe command, stopping", role)
+            rospy.logwarn_throttle(1.0, "%s: guard: no safe command, %s", role,
+                                   "centre held, turning" if core.guard.avoidance == "safe"
+                                   else "stopping")
         elif core.guard is not None and core.guard_active:
             rospy.loginfo_throttle(2.0, "%s: guard changed the command", role)
         msg = Twist()
@@ -60,8 +63,9 @@ class GroundAgent(ControllerAgent):
 
 def controller(role):
     """(GroundControllerCore, dt) from the node's parameters: the scenario's target and
-    cones, ~v_max, ~omega_max, ~k_rep, ~d_rep, ~mass, ~mode, and with ~guard ~d_safe,
-    ~cone_radius, ~jammer_radius; a bad value ends the node naming it."""
+    cones, ~v_max, ~omega_max, ~k_rep, ~d_rep, ~mass, ~mode, ~avoidance, ~d_safe, and with
+    ~guard ~cone_radius, ~jammer_radius; a bad value, or a formation below the feasible
+    spacing (core/avoidance.py), ends the node naming it."""
     try:
         scenario, gains = params.scenario_and_gains()
         limits = GroundLimits(r=gains.model.r, v_max=params.number("v_max", 0.5, positive=True),
@@ -74,13 +78,23 @@ def controller(role):
             raise ValueError("~mode must be ideal or no_apf, got {!r}".format(mode))
         if role not in ("g1", "g2"):
             raise ValueError("~role must be g1 or g2, got {!r}".format(role))
+        # ~avoidance: paper or safe (core/avoidance.py); empty: the scenario's
+        avoidance_mode = params.param("avoidance", "") or scenario.avoidance
+        d_safe = params.number("d_safe", 0.13, positive=True)
+        check_formation(formation_pairs(scenario.target[4:6]), d_safe, gains.model.r,
+                        scenario.source)
         settings = None
-        if params.param("guard", False):
+        guard_on = params.param("guard", False)
+        if avoidance_mode == "safe" and not guard_on:
+            raise ValueError("~guard must be true with ~avoidance safe (its reciprocal guard "
+                             "is what keeps the robots apart), got false")
+        if guard_on:
             settings = GuardSettings(
-                d_safe=params.number("d_safe", 0.13, positive=True),
+                d_safe=d_safe,
                 cone_radius=params.number("cone_radius", scenario.obstacle_radius,
                                           nonnegative=True),
-                jammer_radius=params.number("jammer_radius", 0.13, nonnegative=True))
+                jammer_radius=params.number("jammer_radius", 0.13, nonnegative=True),
+                avoidance_mode=avoidance_mode)
         core = GroundControllerCore(role, gains, scenario.target, limits, params.pose_limits(),
                                     apf_enabled=mode != "no_apf", guard_settings=settings)
         core.set_obstacles(scenario.obstacles, 0.0, static=True)  # cones: from the scenario

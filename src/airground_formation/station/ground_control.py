@@ -10,7 +10,7 @@ from typing import Optional, Sequence, Tuple
 
 import numpy as np
 
-from airground_formation.core import control, guard, models
+from airground_formation.core import avoidance, control, guard, models
 from airground_formation.core.control import FormationTarget, GroundLimits
 from airground_formation.station.tracking import PoseLimits, TrackedBody
 from airground_formation.synthesis.gains import ControllerGains
@@ -26,11 +26,17 @@ LIVE_CLEARANCE = guard.CLEARANCE + 2 * 0.5 * 0.02
 class GuardSettings:
     """The collision guard of a controller node (:mod:`airground_formation.core.guard`):
     the safety radius, the radii of the static cones and of a dynamic obstacle (the
-    jammer), the barrier's decay rate gamma, and the clearance added to every limit."""
+    jammer), the barrier's decay rate gamma, the clearance added to every limit, and the
+    avoidance mode between the robots (``paper``: G2 yields to G1's worst case; ``safe``:
+    the reciprocal guard of :mod:`airground_formation.core.avoidance`)."""
 
     def __init__(self, d_safe: float = 0.13, cone_radius: float = 0.0,
                  jammer_radius: float = 0.13, gain: float = guard.DEFAULT_GAIN,
-                 clearance: float = LIVE_CLEARANCE) -> None:
+                 clearance: float = LIVE_CLEARANCE, avoidance_mode: str = "paper") -> None:
+        if avoidance_mode not in avoidance.AVOIDANCE_MODES:
+            raise ValueError("avoidance must be one of {}, got {!r}".format(
+                ", ".join(avoidance.AVOIDANCE_MODES), avoidance_mode))
+        self.avoidance = avoidance_mode
         for name, value in (("d_safe", d_safe), ("cone_radius", cone_radius),
                             ("jammer_radius", jammer_radius), ("gain", gain),
                             ("clearance", clearance)):
@@ -112,15 +118,21 @@ class GroundControllerCore:
 
     def step(self, now: float) -> Tuple[float, float, bool]:
         """(v, omega, ok): zero and ok=False when its own or the reference pose is stale,
-        or when halted."""
+        when halted, or, with the guard, before the other robot's first pose."""
         if self.halted or self.own.stale(now) or self.reference.stale(now):
+            return 0.0, 0.0, False
+        if self.guard is not None and self.other.last is None:
+            # a guard that has never seen the other robot would keep no distance to it (a
+            # controller respawned in the middle of a run, before the first pose comes)
             return 0.0, 0.0, False
         me, ref = self.own.last, self.reference.last
         r = self.limits.r
         rx, ry = models.point_ahead(me.x, me.y, me.yaw, r)
         obs = self.obstacles(now)
         obs_x, obs_y = np.ascontiguousarray(obs[:, 0]), np.ascontiguousarray(obs[:, 1])
-        if self.role == "g1":
+        if self.guard is not None and self.guard.avoidance == "safe":
+            v, w = self._safe_command(me, ref, rx, ry, obs_x, obs_y)
+        elif self.role == "g1":
             v, w, _, _ = control.g1_command(me.yaw, rx, ry, ref.x, ref.y, self.target, self.k,
                                             obs_x, obs_y, self.limits, self.dt, self.apf_enabled,
                                             0.0, 0.0)
@@ -133,6 +145,23 @@ class GroundControllerCore:
             v, w = self._guarded(me, float(v), float(w), now)
         return float(v), float(w), True
 
+    def _safe_command(self, me, ref, rx, ry, obs_x, obs_y) -> Tuple[float, float]:
+        """The safe mode's law before the guard (core/control.safe_ground_command)."""
+        r = self.limits.r
+        if self.role == "g1":
+            zx, zy = control.g1_errors(rx, ry, ref.x, ref.y, self.target)
+        else:
+            r1x, r1y = models.point_ahead(ref.x, ref.y, ref.yaw, r)
+            zx, zy = control.g2_errors(rx, ry, r1x, r1y, self.target)
+        other = self.other.last
+        # no other robot seen yet: nothing to go round (inputs_ready waits for it)
+        ox, oy = (other.x, other.y) if other is not None else (math.inf, math.inf)
+        limit = 2.0 * self.guard.d_safe + self.guard.clearance
+        v, w, _, _ = control.safe_ground_command(
+            me.yaw, me.x, me.y, rx, ry, zx, zy, self.k, obs_x, obs_y, ox, oy, self.limits,
+            self.dt, self.apf_enabled, 0.0, 0.0, limit, avoidance.CIRCULATION_BAND)
+        return v, w
+
     def _guarded(self, me, v: float, w: float, now: float) -> Tuple[float, float]:
         """The guard's command for the paper's (v, w): the bodies in the order of
         :func:`airground_formation.core.guard.guard_limits`."""
@@ -143,10 +172,12 @@ class GroundControllerCore:
         dyn_v = self._dynamic_velocity if fresh_dyn else np.zeros((0, 2))
         other = self.other.last   # the last known pose, even when stale: it is still there
         rows = []                 # (x, y, vx, vy, heading, speed)
+        safe = g.avoidance == "safe"
         if other is not None:
             ovx, ovy = self.other.velocity.velocity() if self.other.velocity.known else (0.0,
                                                                                          0.0)
-            speed = self.limits.v_max if self.role == "g2" else 0.0
+            # paper: G2 takes G1 at its worst case; safe: the reciprocal guard (the share)
+            speed = self.limits.v_max if self.role == "g2" and not safe else 0.0
             rows.append((other.x, other.y, ovx, ovy, other.yaw, speed))
         rows += [(x, y, 0.0, 0.0, 0.0, 0.0) for x, y in self.static_obstacles]
         rows += [(x, y, vx, vy, 0.0, 0.0) for (x, y), (vx, vy) in zip(dyn, dyn_v)]
@@ -159,15 +190,21 @@ class GroundControllerCore:
             # one jammer radius for every dynamic obstacle; no other robot: drop its entry
             lim = np.concatenate([lim[:1 + n_static], np.full(dyn.shape[0], lim[-1])])
             mar = np.concatenate([mar[:1 + n_static], np.zeros(dyn.shape[0])])
+            if safe:
+                mar[0] = 0.0
             if other is None:
                 lim, mar = lim[1:], mar[1:]
             limit, margin = lim, mar
         arr = np.asarray(rows, dtype=float).reshape(-1, 6)
         col = [np.ascontiguousarray(arr[:, i]) for i in range(6)]
-        gv, gw, active, feasible = guard.guard_command(
+        share = np.ones(arr.shape[0])
+        if safe and other is not None:
+            share[0] = avoidance.RECIPROCAL_SHARE
+        command = avoidance.safe_guard_command if safe else guard.shared_guard_command
+        gv, gw, active, feasible = command(
             me.x, me.y, me.yaw, v, w, col[0], col[1], col[2], col[3], col[4], col[5],
             np.ascontiguousarray(limit, dtype=float), np.ascontiguousarray(margin, dtype=float),
-            self.limits.v_max, self.limits.omega_max, self.dt, g.gain, 0.0,
+            share, self.limits.v_max, self.limits.omega_max, self.dt, g.gain, 0.0,
             self.limits.r ** 2)
         self.guard_active, self.guard_feasible = bool(active), bool(feasible)
         return float(gv), float(gw)

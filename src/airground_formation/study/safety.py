@@ -14,7 +14,7 @@ from typing import Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
-from airground_formation.study.scenario import load_scenario
+from airground_formation.study.scenario import load_scenario, with_avoidance
 from airground_formation.study.simulation import make_setup, simulate
 
 #: The arena: the bounding box of the starts and goals (drone, and the points R of G1 and
@@ -82,8 +82,9 @@ def draw_cases(n: int, seed: int, spec: CaseSpec = CaseSpec()):
 
 def _worker(job):
     """One chunk of cases in one configuration: arrays of the summaries."""
-    (scenario_name, mode, variance, guard, states, targets, delays, seeds) = job
-    sc = replace(load_scenario(scenario_name), guard=guard, obstacles=())
+    (scenario_name, mode, variance, guard, states, targets, delays, seeds, avoidance) = job
+    sc = with_avoidance(replace(load_scenario(scenario_name), guard=guard, obstacles=()),
+                        avoidance)
     setup = make_setup(sc, mode, disturbance_variance=variance)
     res = simulate(setup, seeds=list(seeds), initial_states=states, targets=targets,
                    start_delays=delays)
@@ -102,7 +103,8 @@ def _worker(job):
 def run_configuration(states, targets, delays, seeds, mode: str, variance: Optional[float],
                       guard: bool, processes: int = 2, chunk: int = 250,
                       progress: Optional[Callable[[int, int], None]] = None,
-                      scenario_name: str = "line_segment") -> Dict[str, np.ndarray]:
+                      scenario_name: str = "line_segment", avoidance: str = "paper"
+                      ) -> Dict[str, np.ndarray]:
     """Every case in one configuration (mode, variance, guard), in ``processes`` workers.
 
     The scenario only lends its duration (120 s), epsilon (0.10 m) and gains (the
@@ -110,7 +112,7 @@ def run_configuration(states, targets, delays, seeds, mode: str, variance: Optio
     """
     n = states.shape[0]
     jobs = [(scenario_name, mode, variance, guard, states[i:i + chunk], targets[i:i + chunk],
-             delays[i:i + chunk], seeds[i:i + chunk]) for i in range(0, n, chunk)]
+             delays[i:i + chunk], seeds[i:i + chunk], avoidance) for i in range(0, n, chunk)]
     parts = []  # type: List[tuple]
     done = 0
     if processes > 1:

@@ -19,6 +19,10 @@ Schema (docs/study.md, "Scenario files")::
                                    # delay has passed, an agent's controller outputs zero
     guard: false                   # optional: the collision guard (core/guard.py), beyond
                                    # the paper; off by default (the paper's method)
+    avoidance: paper               # optional: paper (default: the APF (26)-(28) between the
+                                   # robots) or safe (core/avoidance.py: no repulsion between
+                                   # the robots, a circulation, the reciprocal guard; implies
+                                   # the guard, and 'guard: false' beside it is an error)
     drone_bias: [roll, pitch]      # optional (rad, default 0): the drone's attitude trim
                                    # bias, added to the attitude it flies (stub and study)
     drone_wind: [ax, ay]           # optional (m/s^2, world frame {I}, default 0): a steady
@@ -29,11 +33,12 @@ Unknown keys, missing keys, wrong lengths and non-finite numbers are
 """
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Mapping, Optional, Tuple
 
 import numpy as np
 
+from airground_formation.core.avoidance import AVOIDANCE_MODES
 from airground_formation.core.control import FormationTarget
 from airground_formation.errors import ConfigError
 from airground_formation.jammer.script import JammerLeg, parse_path
@@ -48,7 +53,7 @@ DEFAULT_GAINS = "gains_simulation.yaml"
 _REQUIRED = ("name", "duration", "epsilon", "drone", "g1", "g2", "delta_a1", "delta_12",
              "obstacles")
 _OPTIONAL = ("gains", "description", "jammer", "obstacle_radius", "start_delay", "guard",
-             "drone_bias", "drone_wind")
+             "drone_bias", "drone_wind", "avoidance")
 
 #: Largest |trim bias| (rad) and |wind| (m/s^2) a scenario may give: beyond, the
 #: small-angle model (5) and the inner loop's tilt limit no longer describe the drone.
@@ -81,6 +86,7 @@ class Scenario:
     guard: bool = False
     drone_bias: Tuple[float, float] = (0.0, 0.0)   # rad: roll phi, pitch theta
     drone_wind: Tuple[float, float] = (0.0, 0.0)   # m/s^2, world frame {I}
+    avoidance: str = "paper"                       # paper or safe (core/avoidance.py)
 
 
 def parse_drone_disturbance(value: Any, key: str, source: Optional[str] = None
@@ -161,9 +167,16 @@ def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Sce
     obstacle_radius = finite_float(data.get("obstacle_radius", 0.0), "obstacle_radius", source,
                                    nonnegative=True)
     start_delay = parse_start_delay(data.get("start_delay"), source)
-    guard = data.get("guard", False)
+    avoidance = data.get("avoidance", "paper")
+    if avoidance not in AVOIDANCE_MODES:
+        raise ConfigError("avoidance", "must be one of {}, got {!r}".format(
+            ", ".join(AVOIDANCE_MODES), avoidance), source)
+    guard = data.get("guard", avoidance == "safe")
     if not isinstance(guard, bool):
         raise ConfigError("guard", "must be true or false, got {!r}".format(guard), source)
+    if avoidance == "safe" and not guard:
+        raise ConfigError("guard", "must be true with 'avoidance: safe' (its reciprocal guard "
+                          "is what keeps the robots apart), got false", source)
     drone_bias = parse_drone_disturbance(data.get("drone_bias"), "drone_bias", source)
     drone_wind = parse_drone_disturbance(data.get("drone_wind"), "drone_wind", source)
     description = data.get("description", "")
@@ -177,7 +190,16 @@ def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Sce
                     description=description, source=source, jammer_start=jammer_start,
                     obstacle_radius=obstacle_radius, jammer_path=jammer_path,
                     start_delay=start_delay, guard=guard, drone_bias=drone_bias,
-                    drone_wind=drone_wind)
+                    drone_wind=drone_wind, avoidance=avoidance)
+
+
+def with_avoidance(scenario: Scenario, avoidance: str) -> Scenario:
+    """The scenario in another avoidance mode (``simulate --avoidance``, the launch files'
+    ``avoidance:=``): ``safe`` turns the guard on with it."""
+    if avoidance not in AVOIDANCE_MODES:
+        raise ConfigError("avoidance", "must be one of {}, got {!r}".format(
+            ", ".join(AVOIDANCE_MODES), avoidance), scenario.source)
+    return replace(scenario, avoidance=avoidance, guard=scenario.guard or avoidance == "safe")
 
 
 def resolve_scenario_path(name_or_file: str) -> str:

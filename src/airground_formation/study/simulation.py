@@ -32,7 +32,7 @@ from typing import Callable, List, Optional
 
 import numpy as np
 
-from airground_formation.core import compiled, control, guard, models
+from airground_formation.core import avoidance, compiled, control, guard, models
 from airground_formation.core.compiled import elementwise
 from airground_formation.core.control import FormationTarget, GroundLimits
 from airground_formation.errors import ConfigError
@@ -118,6 +118,8 @@ def make_setup(scenario: Scenario, mode: str = "ideal", gains_path: Optional[str
                 disturbance_variance))
         params = PhysicalParams(disturbance_variance=disturbance_variance)
     limits = GroundLimits(r=gains.model.r, d_rep=5.0 * gains.model.r)
+    avoidance.check_formation(avoidance.formation_pairs(scenario.target[4:6]), params.d_safe,
+                              gains.model.r, scenario.source)
     return SimulationSetup(scenario=scenario, gains=gains, mode=mode, limits=limits, params=params)
 
 
@@ -125,8 +127,8 @@ def make_setup(scenario: Scenario, mode: str = "ideal", gains_path: Optional[str
 def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_limit,
                 drone_disturbance, k_1, k_2, targets, limits, obs_x, obs_y,
                 apf_enabled, halt_on_collision, collision_distance, full_drone, drone_mass,
-                delay_steps, guard_enabled, guard_params, errors_out, d12_out, traj_out,
-                guard_out):
+                delay_steps, guard_enabled, guard_params, safe_avoidance, safe_params,
+                errors_out, d12_out, traj_out, guard_out):
     """Step the fleet for each run of the batch; see the module docstring.
 
     x0[n] = (drone x, y, vx, vy, g1 x, y, theta, g2 x, y, theta), world frame.
@@ -138,6 +140,10 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
     delay_steps[n] = (drone, g1, g2): an agent's controller outputs zero before that step.
     guard_params = (gain, projection, omega_weight, G1-G2 limit, G2's priority margin,
     obstacle limit) for :func:`airground_formation.core.guard.guard_command`.
+    safe_avoidance: the ``safe`` mode of :mod:`airground_formation.core.avoidance` (no
+    repulsion between the robots, the circulation, the reciprocal guard; needs
+    guard_enabled); safe_params = (circulation band, the share of the G1-G2 barrier each
+    robot keeps in the reciprocal guard).
     errors_out: [N, n_steps + 1, 6]; d12_out: [N, n_steps + 1]; traj_out:
     [N or 0, n_steps + 1, 16] (columns TRAJECTORY_COLUMNS); guard_out[n] = (steps at
     which a guard changed a command, steps at which a guard found no safe command).
@@ -161,6 +167,13 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
     margins_2 = np.zeros(n_obs + 1)      # G2 yields first: it keeps a margin beyond G1
     others_limit[0] = guard_params[3]
     margins_2[0] = guard_params[4]
+    share = np.ones(n_obs + 1)           # each robot keeps the whole of each barrier ...
+    if safe_avoidance:
+        # ... but in the reciprocal guard, half of the pair's (the excess of the other's
+        # approach beyond its own half too); no worst case over G1's commands, no margin
+        share[0] = safe_params[1]
+        speed_2[0] = 0.0
+        margins_2[0] = 0.0
     for j in range(n_obs):
         others_x[j + 1] = obs_x[j]
         others_y[j + 1] = obs_y[j]
@@ -203,10 +216,18 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
                                                          sat_theta, dt)
             phi = phi + d[0]
             theta = theta + d[1]
-            v1, w1, _, _ = control.g1_command(th1, r1x, r1y, ax, ay, target, k_1, obs_x, obs_y,
-                                              limits, dt, apf_enabled, d[2], d[3])
-            v2, w2, _, _ = control.g2_command(th2, r2x, r2y, r1x, r1y, target, k_2, obs_x,
-                                              obs_y, limits, dt, apf_enabled, d[4], d[5])
+            if safe_avoidance:
+                v1, w1, _, _ = control.safe_ground_command(
+                    th1, x1, y1, r1x, r1y, e_1x, e_1y, k_1, obs_x, obs_y, x2, y2, limits, dt,
+                    apf_enabled, d[2], d[3], guard_params[3], safe_params[0])
+                v2, w2, _, _ = control.safe_ground_command(
+                    th2, x2, y2, r2x, r2y, e_2x, e_2y, k_2, obs_x, obs_y, x1, y1, limits, dt,
+                    apf_enabled, d[4], d[5], guard_params[3], safe_params[0])
+            else:
+                v1, w1, _, _ = control.g1_command(th1, r1x, r1y, ax, ay, target, k_1, obs_x,
+                                                  obs_y, limits, dt, apf_enabled, d[2], d[3])
+                v2, w2, _, _ = control.g2_command(th2, r2x, r2y, r1x, r1y, target, k_2, obs_x,
+                                                  obs_y, limits, dt, apf_enabled, d[4], d[5])
             # A controller that has not started yet outputs zero (a node starting late).
             if k < delay_steps[n, 0]:
                 phi, theta = 0.0, 0.0
@@ -227,22 +248,36 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
                     others_x[0], others_y[0] = x2, y2
                     others_vx[0], others_vy[0] = (x2 - px2) / dt, (y2 - py2) / dt
                     others_heading[0] = th2
-                    v1, w1, act, ok = guard.guard_command(
-                        x1, y1, th1, v1, w1, others_x, others_y, others_vx, others_vy,
-                        others_heading, speed_1, others_limit, margins_1, limits.v_max,
-                        limits.omega_max, dt, guard_params[0], guard_params[1],
-                        guard_params[2])
+                    if safe_avoidance:
+                        v1, w1, act, ok = avoidance.safe_guard_command(
+                            x1, y1, th1, v1, w1, others_x, others_y, others_vx,
+                            others_vy, others_heading, speed_1, others_limit, margins_1,
+                            share, limits.v_max, limits.omega_max, dt, guard_params[0],
+                            guard_params[1], guard_params[2])
+                    else:
+                        v1, w1, act, ok = guard.guard_command(
+                            x1, y1, th1, v1, w1, others_x, others_y, others_vx,
+                            others_vy, others_heading, speed_1, others_limit, margins_1,
+                            limits.v_max, limits.omega_max, dt, guard_params[0],
+                            guard_params[1], guard_params[2])
                     changed = changed or act
                     stuck = stuck or not ok
                 if started_2:
                     others_x[0], others_y[0] = x1, y1
                     others_vx[0], others_vy[0] = (x1 - px1) / dt, (y1 - py1) / dt
                     others_heading[0] = th1
-                    v2, w2, act, ok = guard.guard_command(
-                        x2, y2, th2, v2, w2, others_x, others_y, others_vx, others_vy,
-                        others_heading, speed_2, others_limit, margins_2, limits.v_max,
-                        limits.omega_max, dt, guard_params[0], guard_params[1],
-                        guard_params[2])
+                    if safe_avoidance:
+                        v2, w2, act, ok = avoidance.safe_guard_command(
+                            x2, y2, th2, v2, w2, others_x, others_y, others_vx,
+                            others_vy, others_heading, speed_2, others_limit, margins_2,
+                            share, limits.v_max, limits.omega_max, dt, guard_params[0],
+                            guard_params[1], guard_params[2])
+                    else:
+                        v2, w2, act, ok = guard.guard_command(
+                            x2, y2, th2, v2, w2, others_x, others_y, others_vx,
+                            others_vy, others_heading, speed_2, others_limit, margins_2,
+                            limits.v_max, limits.omega_max, dt, guard_params[0],
+                            guard_params[1], guard_params[2])
                     changed = changed or act
                     stuck = stuck or not ok
                 if changed:
@@ -355,6 +390,9 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
     times = np.arange(n_steps + 1) * dt
     collision_distance = 2.0 * setup.params.d_safe
     guard_params = guard_parameters(setup)
+    safe = sc.avoidance == "safe"
+    safe_params = np.array([avoidance.CIRCULATION_BAND, avoidance.RECIPROCAL_SHARE],
+                           dtype=float)
     run = kernel or compiled.jit(_run_kernel)
     results = []  # type: List[RunResult]
     for start in range(0, n_runs, chunk):
@@ -376,10 +414,10 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
             setup.tilt_limit, drone_disturbance, k_1, k_2, tg,
             setup.limits, obs_x, obs_y, setup.mode != "no_apf", setup.mode == "no_apf",
             collision_distance, setup.full_drone_model, setup.params.drone_mass,
-            dl, sc.guard, guard_params, errors, d12, traj, guard_counts)
+            dl, sc.guard or safe, guard_params, safe, safe_params, errors, d12, traj, guard_counts)
         chunk_results = summarize_series(times, errors, d12, sc.epsilon, collision_distance, part)
         for n, res in enumerate(chunk_results):
-            if sc.guard:
+            if sc.guard or safe:
                 res.guard_active_s = float(guard_counts[n, 0] * dt)
                 res.guard_infeasible_s = float(guard_counts[n, 1] * dt)
             if keep_series:

@@ -1,0 +1,224 @@
+"""The ``safe`` avoidance mode between the ground robots, beyond the paper (docs/safety.md,
+'The safe mode').
+
+The paper's APF (26)-(28) pushes G2's point R away from G1's within d_Rep = 5R = 0.9 m,
+so a formation whose points R are closer than about 0.65 m settles where the repulsion
+balances the law (24), outside epsilon, and is never formed; and the collision guard of
+:mod:`airground_formation.core.guard`, with G2 yielding to any command G1 might give, can
+find no safe command for seconds at a time. The safe mode replaces, between the two
+robots only (the cones and the jammer keep the paper's APF and the guard's rows):
+
+1. **No repulsion between the robots.** Each robot's virtual input is the paper's law
+   (24) with the APF (27)-(28) of the obstacles alone (G1's correction (28) for both), so
+   nothing pushes a robot away from its own desired place next to its neighbour.
+2. **A circulation** (:func:`circulation`) that only turns the input, never lengthens
+   it, and only while the straight way to the robot's own goal is blocked by the other
+   robot: the share of u that approaches the other's centre is turned into the tangent
+   on the side of the goal (to the right on a tie, RVO2's symmetry breaking: two robots
+   that meet head on both turn right and pass). Where the way is free, at the formation
+   and near it in particular, nothing acts between the robots but the guard, and u' = 0
+   only where u = 0.
+3. **The guard in reciprocal form** (:func:`airground_formation.core.guard.shared_guard_command`
+   with the other robot's share :data:`RECIPROCAL_SHARE`): each robot keeps its own half
+   of the pair's barrier, 2 D^T (dc_i/dt) >= -gamma h / 2 while the other robot approaches
+   no faster than its half allows, and the excess when it approaches faster (a robot whose
+   controller died coasts until its watchdog stops it): Wang, Ames and Egerstedt's
+   decentralised barrier certificates (shared responsibility), instead of G2 yielding to
+   any command G1 might give. Adding the two rows, the pair's h = |D|^2 - rho^2 obeys
+   dh/dt >= -gamma h, and over an Euler step with gamma dt <= 1 the next distance is at
+   least min(|D|, rho), as for a cone. While the other robot keeps to its half,
+   v = omega = 0 satisfies this robot's row and every static-cone row when h >= 0, so the
+   guard's QP is feasible unless another body leaves no room (the jammer, or a robot
+   coasting at it): the robots cannot both be held with no safe command. Grover, Liu and
+   Sycara's deadlock is the other failure, an equilibrium on the boundary; the circulation
+   removes it by never leaving u normal to the boundary while the way is blocked.
+
+A formation is **feasible** (:func:`check_formation`) when every pair of desired points R
+is at least ``2 (d_Safe + R) + FEASIBILITY_MARGIN`` apart: whatever the final headings, the
+centres are then at least 2 d_Safe + 0.03 m apart, beyond the live guard's limit (2 d_Safe
++ its clearance, 0.025 m), so no guard binds in the formation itself. Tighter shapes would
+need the final headings steered apart, which this package does not do.
+
+Plain float arithmetic, elementwise, so the compiled offline study, the controller nodes
+and the lab call the same functions.
+"""
+
+import math
+from typing import Iterable, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from airground_formation.core import guard
+from airground_formation.core.compiled import elementwise
+from airground_formation.errors import ConfigError
+
+#: The avoidance modes of a scenario (``avoidance:``), ``simulate --avoidance`` and the
+#: launch files' ``avoidance:=``.
+AVOIDANCE_MODES = ("paper", "safe")
+
+#: Added to 2 (d_Safe + R) in the feasibility bound (m): the live guard's clearance
+#: (0.025 m) and 5 mm more.
+FEASIBILITY_MARGIN = 0.03
+
+#: The share of the G1-G2 barrier each robot keeps in the reciprocal guard
+#: (:func:`airground_formation.core.guard.shared_guard_command`).
+RECIPROCAL_SHARE = 0.5
+
+#: Width (m) of the band beyond the guard's limit in which the circulation acts.
+CIRCULATION_BAND = 0.25
+
+
+def feasible_spacing(d_safe: float, r: float, margin: float = FEASIBILITY_MARGIN) -> float:
+    """The least distance (m) between two robots' desired points R of a feasible
+    formation: 2 (d_Safe + R) + margin (0.65 m for the paper's d_Safe = 0.13 m, R = 0.18 m)."""
+    return 2.0 * (d_safe + r) + margin
+
+
+def check_formation(pairs: Iterable[Tuple[str, Sequence[float]]], d_safe: float, r: float,
+                    source: Optional[str] = None, margin: float = FEASIBILITY_MARGIN) -> None:
+    """Raise ConfigError naming the first pair whose desired spacing is below
+    :func:`feasible_spacing`. ``pairs``: (key, (dx, dy)) of the robots' desired offsets,
+    e.g. ``[("delta_12", (dx, dy))]`` for G1-G2."""
+    bound = feasible_spacing(d_safe, r, margin)
+    for key, (dx, dy) in pairs:
+        spacing = math.hypot(dx, dy)
+        if not spacing >= bound:
+            raise ConfigError(key, "the robots' desired points R are {:.3f} m apart, below the "
+                              "feasible spacing 2 (d_Safe + R) + {:g} = {:.3f} m "
+                              "(d_Safe {:g} m, R {:g} m): their centres could end within the "
+                              "guard's limit and the shape would never be formed "
+                              "(docs/safety.md, 'The safe mode')".format(
+                                  spacing, margin, bound, d_safe, r), source)
+
+
+def formation_pairs(delta_12: Sequence[float]) -> List[Tuple[str, Tuple[float, float]]]:
+    """The ground robots' pairs of a formation (G1-G2: Delta_12^d), for
+    :func:`check_formation`."""
+    return [("delta_12", (float(delta_12[0]), float(delta_12[1])))]
+
+
+@elementwise
+def way_blocked(cx, cy, goal_x, goal_y, other_x, other_y, limit):
+    """True when the segment from this robot's centre (cx, cy) to its goal (goal_x,
+    goal_y) passes within ``limit`` of the other robot's centre."""
+    gx = goal_x - cx
+    gy = goal_y - cy
+    ox = other_x - cx
+    oy = other_y - cy
+    nn = gx * gx + gy * gy
+    t = 0.0
+    if nn > 0.0:
+        t = min(max((ox * gx + oy * gy) / nn, 0.0), 1.0)
+    qx = ox - t * gx
+    qy = oy - t * gy
+    return qx * qx + qy * qy < limit * limit
+
+
+@elementwise
+def circulation(ux, uy, cx, cy, goal_x, goal_y, other_x, other_y, limit, band):
+    """u' from the virtual input u (2) of the robot whose centre is (cx, cy) and whose
+    point R is to go to (goal_x, goal_y), given the other robot's centre (other_x,
+    other_y); see the module docstring, item 2.
+
+    Acts only when the way to the goal is blocked (:func:`way_blocked`), u approaches the
+    other centre and the centres are closer than limit + band. With n the unit vector
+    towards the other centre, t the tangent on the side of the goal (right of n when the
+    goal lies on the line: the tie-break) and w = clip((limit + band - d) / band, 0, 1),
+    u' = (1 - w) u + w |u| t: the approach fades into a turn about the other robot, of
+    the same speed. The side is the goal's, not u's: a robot turning on the spot swings
+    its point R and with it u, not the goal, so the side does not chatter; and as the
+    robot goes round, the goal moves further to that side until the way is free.
+    """
+    dx = other_x - cx
+    dy = other_y - cy
+    d = math.hypot(dx, dy)
+    if d <= 0.0 or band <= 0.0:
+        return ux, uy
+    w = min(max((limit + band - d) / band, 0.0), 1.0)
+    if w <= 0.0:
+        return ux, uy
+    nx = dx / d
+    ny = dy / d
+    if ux * nx + uy * ny <= 0.0:
+        return ux, uy
+    if not way_blocked(cx, cy, goal_x, goal_y, other_x, other_y, limit):
+        return ux, uy
+    tx = ny            # right of n
+    ty = -nx
+    if nx * (goal_y - cy) - ny * (goal_x - cx) > 0.0:
+        tx = -tx       # the goal lies left of the line: turn left
+        ty = -ty
+    speed = math.hypot(ux, uy)
+    return (1.0 - w) * ux + w * speed * tx, (1.0 - w) * uy + w * speed * ty
+
+
+@elementwise
+def _recovery_speed(x, y, theta, others_x, others_y, others_vx, others_vy, others_heading,
+                    others_speed, others_limit, others_share, v_max, rate):
+    """The v in [-v_max, v_max] that best keeps the bare rows of the guard (projection 0:
+    a_v v >= b, no omega) when none can be kept: the maximum of min_k (a_k v - b_k), a
+    concave piecewise-linear function, at an end of the interval or at a crossing of two
+    rows (ties: the smaller |v|)."""
+    n = others_x.shape[0]
+    av = np.zeros(n)
+    b = np.zeros(n)
+    for k in range(n):
+        row_v, _, row_b, h = guard.barrier_row(x, y, theta, others_x[k], others_y[k],
+                                               others_vx[k], others_vy[k], others_heading[k],
+                                               others_speed[k], others_limit[k], 0.0, rate)
+        av[k] = row_v
+        b[k] = max(row_b, -others_share[k] * rate * h)
+    best_v = 0.0
+    best_f = -math.inf
+    for c in range(n * n + 3):
+        if c == 0:
+            v = 0.0
+        elif c == 1:
+            v = -v_max
+        elif c == 2:
+            v = v_max
+        else:
+            i = (c - 3) // n
+            j = (c - 3) % n
+            if j <= i or av[i] == av[j]:
+                continue
+            v = (b[i] - b[j]) / (av[i] - av[j])
+            if not -v_max <= v <= v_max:
+                continue
+        f = math.inf
+        for k in range(n):
+            f = min(f, av[k] * v - b[k])
+        if f > best_f + 1e-12 or (abs(f - best_f) <= 1e-12 and abs(v) < abs(best_v)):
+            best_f = f
+            best_v = v
+    return best_v
+
+
+@elementwise
+def safe_guard_command(x, y, theta, v_nom, omega_nom, others_x, others_y, others_vx,
+                       others_vy, others_heading, others_speed, others_limit, others_margin,
+                       others_share, v_max, omega_max, dt, gain, projection, omega_weight):
+    """The safe mode's guard: :func:`airground_formation.core.guard.shared_guard_command`
+    (the other robot's share :data:`RECIPROCAL_SHARE`), except where it finds no safe
+    command. There the paper's guard stops the robot (v = omega = 0), which holds for good
+    a robot that finds itself within a limit (seen live, after a robot whose controller
+    died had coasted into the other): no v can open the distance as fast as the barrier
+    asks, and a heading square to the other body opens none. This one keeps turning (the
+    nominal omega, or -omega_max, to the right, when that is nil), which moves no centre
+    with the barrier on the centres (``projection`` 0), and takes the v that comes
+    closest to every row (:func:`_recovery_speed`): the fastest way out along its
+    heading, or none when the heading is square. Arguments and returns as
+    shared_guard_command's; ``feasible`` stays False while no row can be kept."""
+    v, w, active, ok = guard.shared_guard_command(
+        x, y, theta, v_nom, omega_nom, others_x, others_y, others_vx, others_vy,
+        others_heading, others_speed, others_limit, others_margin, others_share, v_max,
+        omega_max, dt, gain, projection, omega_weight)
+    if ok or projection != 0.0:
+        return v, w, active, ok
+    w = min(max(omega_nom, -omega_max), omega_max)
+    if abs(w) < 1e-3:
+        w = -omega_max
+    v = _recovery_speed(x, y, theta, others_x, others_y, others_vx, others_vy,
+                        others_heading, others_speed, others_limit, others_share, v_max,
+                        min(gain, 1.0 / dt))
+    return v, w, True, False

@@ -1,0 +1,269 @@
+"""The safe avoidance mode (core/avoidance.py, docs/safety.md 'The safe mode'): the
+feasibility bound and its ConfigError, the scenario key and the CLI option, the
+circulation's geometry, the offline kernel and the controller node's core on a start that
+deadlocks the paper's guard, and a random batch with no collision, deadlock or miss."""
+
+import math
+import os
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from airground_formation.core import avoidance, models
+from airground_formation.core.control import FormationTarget, GroundLimits
+from airground_formation.errors import ConfigError
+from airground_formation.station.ground_control import GroundControllerCore, GuardSettings
+from airground_formation.station.tracking import PoseLimits
+from airground_formation.study.scenario import load_scenario, parse_scenario, with_avoidance
+from airground_formation.study.simulation import make_setup, simulate
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+DEADLOCK_PAIR = os.path.join(ROOT, "test", "scenarios", "deadlock_pair.yaml")
+
+
+def _scenario_data(delta_12, **extra):
+    data = {"name": "t", "duration": 30.0, "epsilon": 0.1,
+            "drone": {"start": [0.0, 0.0], "desired": [0.0, 0.0]},
+            "g1": {"start": [1.0, 0.0, 0.0]}, "g2": {"start": [2.0, 0.0, 0.0]},
+            "delta_a1": [1.0, 0.0], "delta_12": list(delta_12), "obstacles": []}
+    data.update(extra)
+    return data
+
+
+def test_the_feasible_spacing_is_two_safety_radii_and_two_offsets_plus_the_margin():
+    assert avoidance.feasible_spacing(0.13, 0.18) == pytest.approx(0.65)
+    # the margin covers the live guard's clearance: no guard binds in the formation
+    from airground_formation.station.ground_control import LIVE_CLEARANCE
+    assert avoidance.FEASIBILITY_MARGIN > LIVE_CLEARANCE
+
+
+@pytest.mark.parametrize("mode", ["paper", "safe"])
+@pytest.mark.parametrize("spacing, refused", [(0.40, True), (0.62, True), (0.649, True),
+                                              (0.651, False), (1.2, False)])
+def test_a_shape_below_the_bound_is_refused_naming_the_pair(mode, spacing, refused):
+    angle = 0.7
+    sc = parse_scenario(_scenario_data((spacing * math.cos(angle), spacing * math.sin(angle)),
+                                       avoidance=mode))
+    if refused:
+        with pytest.raises(ConfigError) as info:
+            make_setup(sc)
+        assert info.value.key == "delta_12"
+        assert "0.650 m" in str(info.value)
+    else:
+        assert make_setup(sc).scenario.avoidance == mode
+
+
+def test_the_simulate_command_refuses_a_tight_shape(tmp_path, capsys):
+    import yaml
+    from airground_formation.cli import main
+    path = tmp_path / "tight.yaml"
+    path.write_text(yaml.safe_dump(_scenario_data((0.5, 0.0))))
+    assert main(["simulate", "--scenario", str(path), "--avoidance", "safe"]) == 2
+    err = capsys.readouterr().err
+    assert "delta_12" in err and "feasible spacing" in err
+
+
+def test_the_scenario_key():
+    assert parse_scenario(_scenario_data((1.0, 0.0))).avoidance == "paper"
+    safe = parse_scenario(_scenario_data((1.0, 0.0), avoidance="safe"))
+    assert safe.avoidance == "safe" and safe.guard      # safe turns the guard on
+    with pytest.raises(ConfigError) as info:
+        parse_scenario(_scenario_data((1.0, 0.0), avoidance="safe", guard=False))
+    assert info.value.key == "guard"
+    with pytest.raises(ConfigError) as info:
+        parse_scenario(_scenario_data((1.0, 0.0), avoidance="polite"))
+    assert info.value.key == "avoidance"
+    paper = load_scenario("line_segment")
+    assert paper.avoidance == "paper" and not paper.guard
+    assert with_avoidance(paper, "safe").guard
+    with pytest.raises(ConfigError):
+        with_avoidance(paper, "polite")
+
+
+LIMIT = 0.285
+BAND = avoidance.CIRCULATION_BAND
+
+
+def test_the_circulation_leaves_a_free_way_alone():
+    # the other robot is beside the way, not on it
+    assert avoidance.circulation(1.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.5, 0.5, LIMIT, BAND) == (1.0, 0.0)
+    # moving away from the other robot
+    assert avoidance.circulation(-1.0, 0.0, 0.0, 0.0, -2.0, 0.0, 0.3, 0.0, LIMIT, BAND) == \
+        (-1.0, 0.0)
+    # beyond the band
+    assert avoidance.circulation(1.0, 0.0, 0.0, 0.0, 3.0, 0.0, LIMIT + BAND + 0.01, 0.0, LIMIT,
+                                 BAND) == (1.0, 0.0)
+
+
+def test_at_the_limit_a_blocked_approach_becomes_a_turn_of_the_same_speed():
+    # head on, the goal straight behind the other robot: the tie-break turns right (-y)
+    ux, uy = avoidance.circulation(0.4, 0.0, 0.0, 0.0, 2.0, 0.0, LIMIT, 0.0, LIMIT, BAND)
+    assert ux == pytest.approx(0.0, abs=1e-12) and uy == pytest.approx(-0.4)
+    # the goal a little to the left of the line: turn left
+    ux, uy = avoidance.circulation(0.4, 0.0, 0.0, 0.0, 2.0, 0.05, LIMIT, 0.0, LIMIT, BAND)
+    assert uy == pytest.approx(0.4)
+    # half way into the band: half of the approach kept, the speed kept
+    d = LIMIT + BAND / 2
+    ux, uy = avoidance.circulation(0.4, 0.0, 0.0, 0.0, 2.0, 0.0, d, 0.0, LIMIT, BAND)
+    assert ux == pytest.approx(0.2) and uy == pytest.approx(-0.2)
+
+
+def _run(scenario, avoidance_mode, guard=True):
+    sc = replace(with_avoidance(scenario, avoidance_mode), guard=guard)
+    return simulate(make_setup(sc, "ideal"), keep_series=True)[0]
+
+
+def test_offline_the_safe_mode_forms_a_start_that_deadlocks_the_papers_guard():
+    scenario = load_scenario(DEADLOCK_PAIR)
+    paper_guarded = _run(scenario, "paper")
+    assert paper_guarded.t_bar is None and paper_guarded.guard_infeasible_s >= 2.0
+    assert _run(scenario, "paper", guard=False).collided
+    safe = _run(scenario, "safe")
+    assert safe.t_bar is not None and safe.t_bar < 20.0
+    assert not safe.collided and safe.guard_infeasible_s == 0.0
+    assert safe.min_center_distance_12 >= 2 * 0.13
+
+
+def _quaternion(yaw):
+    return 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
+
+
+def _live_cores(scenario, mode, seconds=30.0):
+    """G1's and G2's node cores in closed loop (exact poses, no delay), the drone held at
+    its goal: (formed, least centre distance, steps with no safe command)."""
+    from airground_formation.synthesis.gains import load_controller_gains
+    gains = load_controller_gains(scenario.gains_path)
+    limits = GroundLimits(r=gains.model.r, d_rep=5 * gains.model.r)
+    dt = gains.model.dt
+    cores = {role: GroundControllerCore(role, gains, scenario.target, limits, PoseLimits(),
+                                        guard_settings=GuardSettings(avoidance_mode=mode))
+             for role in ("g1", "g2")}
+    pose = {"g1": list(scenario.g1_start), "g2": list(scenario.g2_start)}
+    drone = (scenario.target.drone_x, scenario.target.drone_y)
+    closest, stuck = math.inf, 0
+    for k in range(int(seconds / dt)):
+        t = k * dt
+        for role, core in cores.items():
+            other = "g2" if role == "g1" else "g1"
+            core.own.update(t, pose[role][0], pose[role][1], 0.0, *_quaternion(pose[role][2]))
+            ref = (drone[0], drone[1], 0.0) if role == "g1" else pose["g1"]
+            core.reference.update(t, ref[0], ref[1], 0.0, *_quaternion(ref[2]))
+            core.other.update(t, pose[other][0], pose[other][1], 0.0,
+                              *_quaternion(pose[other][2]))
+        commands = {}
+        for role, core in cores.items():
+            v, w, ok = core.step(t)
+            assert ok
+            stuck += not core.guard_feasible
+            commands[role] = (v, w)
+        for role in cores:
+            pose[role] = list(models.unicycle_step(*pose[role], *commands[role], dt))
+        closest = min(closest, math.hypot(pose["g1"][0] - pose["g2"][0],
+                                          pose["g1"][1] - pose["g2"][1]))
+    r1 = models.point_ahead(*pose["g1"], limits.r)
+    r2 = models.point_ahead(*pose["g2"], limits.r)
+    tg = scenario.target
+    e1 = math.hypot(r1[0] - drone[0] - tg.delta_a1_x, r1[1] - drone[1] - tg.delta_a1_y)
+    e2 = math.hypot(r2[0] - r1[0] - tg.delta_12_x, r2[1] - r1[1] - tg.delta_12_y)
+    return max(e1, e2) < scenario.epsilon, closest, stuck
+
+
+def test_the_controller_nodes_core_forms_it_in_the_safe_mode_and_not_in_the_papers():
+    scenario = load_scenario(DEADLOCK_PAIR)
+    formed, closest, stuck = _live_cores(scenario, "paper")
+    assert not formed and stuck > 0
+    formed, closest, stuck = _live_cores(scenario, "safe")
+    assert formed and stuck == 0
+    assert closest >= 2 * 0.13 + 0.02     # the live limit: 2 d_Safe + the live clearance
+
+
+def test_a_random_batch_forms_without_collision_or_deadlock():
+    """200 random starts and shapes (spacing 0.65-1.5 m) of docs/safety.md's generator on
+    a seed of this test's own: in the safe mode every one forms, none collides, the guard
+    always finds a command; the paper's guard, on the same cases, finds no safe command on some."""
+    from airground_formation.study.safety import CaseSpec, draw_cases, run_configuration
+    n = 200
+    states, targets, delays = draw_cases(n, 91, CaseSpec(delta_min=0.65))
+    seeds = list(range(n))
+    safe = run_configuration(states, targets, delays, seeds, "ideal", None, True,
+                             processes=1, avoidance="safe")
+    assert not np.isnan(safe["t_bar"]).any()
+    assert not safe["collided"].any()
+    assert (safe["guard_infeasible_s"] == 0).all()
+    assert safe["d_min"].min() >= 2 * 0.13
+    paper = run_configuration(states, targets, delays, seeds, "ideal", None, True,
+                              processes=1, avoidance="paper")
+    assert (paper["guard_infeasible_s"] > 0).any()
+
+
+def _one(value):
+    return np.array([value], dtype=float)
+
+
+def _guard(x, theta, v_nom, omega_nom, other_vx, share, command=None):
+    """One robot at (x, 0) heading theta, the other robot's centre at the origin moving
+    at (other_vx, 0); the bare limit 0.285 m, gamma 25 1/s."""
+    from airground_formation.core import guard
+    command = command or guard.shared_guard_command
+    return command(x, 0.0, theta, v_nom, omega_nom, _one(0.0), _one(0.0), _one(other_vx),
+                   _one(0.0), _one(0.0), _one(0.0), _one(LIMIT), _one(0.0), _one(share),
+                   0.5, 0.5, 0.02, 25.0, 0.0, 0.18 ** 2)
+
+
+def test_the_reciprocal_guard_keeps_its_half_and_takes_the_others_excess():
+    # 0.30 m apart, facing the other robot (heading pi: towards the origin), h = 0.0088
+    h = 0.30 ** 2 - LIMIT ** 2
+    # the other at rest: half of the decay, v <= share * gamma * h / (2 |D|)
+    v, _, _, ok = _guard(0.30, math.pi, 0.5, 0.0, 0.0, 0.5)
+    assert ok and v == pytest.approx(0.5 * 25.0 * h / (2 * 0.30))
+    # the paper's rule (share 1): the whole decay
+    v_whole, _, _, _ = _guard(0.30, math.pi, 0.5, 0.0, 0.0, 1.0)
+    assert v_whole == pytest.approx(25.0 * h / (2 * 0.30))
+    # the other coasting at it at 0.3 m/s, beyond its half: this one takes the excess
+    v_at_rest = v
+    v, _, _, ok = _guard(0.30, math.pi, 0.5, 0.0, 0.3, 0.5)
+    assert ok and v == pytest.approx((25.0 * h - 2 * 0.30 * 0.3) / (2 * 0.30))
+    assert v < v_at_rest
+    # ... and at 0.5 m/s, more than the pair may lose: it backs off
+    v, _, _, ok = _guard(0.30, math.pi, 0.5, 0.0, 0.5, 0.5)
+    assert ok and v < 0.0
+
+
+def test_within_the_limit_the_safe_guard_backs_out_where_the_papers_stops():
+    from airground_formation.core import guard
+    # 0.24 m apart (inside 0.285), facing away from the other robot: no v opens the
+    # distance as fast as the barrier asks
+    v, w, _, ok = _guard(0.24, 0.0, 0.0, 0.2, 0.0, 0.5)
+    assert not ok and (v, w) == (0.0, 0.0)
+    v, w, _, ok = _guard(0.24, 0.0, 0.0, 0.2, 0.0, 0.5, avoidance.safe_guard_command)
+    assert not ok and v == pytest.approx(0.5) and w == pytest.approx(0.2)
+    # square to the other robot: no v helps, it turns on the spot
+    v, w, _, ok = _guard(0.24, math.pi / 2, 0.3, 0.0, 0.0, 0.5, avoidance.safe_guard_command)
+    assert not ok and v == pytest.approx(0.0, abs=1e-9) and w == pytest.approx(-0.5)
+    assert guard.guard_command is not avoidance.safe_guard_command
+
+
+def test_a_stale_numba_cache_is_dropped_when_a_callee_changes(tmp_path, monkeypatch):
+    """numba checks a cached kernel against its own file only: an edit of a callee's module
+    must drop the package's cache (core/compiled.py)."""
+    from airground_formation.core import compiled
+    src = tmp_path / "src"
+    src.mkdir()
+    module = src / "control.py"
+    module.write_text("x = 1\n")
+    cache = tmp_path / "cache"
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(cache))
+    monkeypatch.setattr(compiled, "_sources", lambda: [str(module)])
+    mirrored = cache / str(src).lstrip(os.sep)
+    mirrored.mkdir(parents=True)
+    cached = mirrored / "control.ground_command-136.py311.nbi"
+    other = mirrored / "unrelated.f-1.py311.nbi"
+    for f in (cached, other):
+        f.write_text("")
+    assert compiled.drop_stale_cache()          # no fingerprint yet
+    assert not cached.exists() and other.exists()
+    cached.write_text("")
+    assert not compiled.drop_stale_cache() and cached.exists()   # nothing changed
+    module.write_text("x = 22\n")               # the callee changed
+    assert compiled.drop_stale_cache() and not cached.exists()
