@@ -5,6 +5,8 @@
   constraints of the selection rules (:class:`.problem.SynthesisProblem`)
 * :mod:`.lmi`       the certified selection rule of the paper's PD law, gain evaluation
 * :mod:`.integral`  the same rule with integral action for the drone (augmented system)
+* :mod:`.delay`     input delay: the augmented model, delay margins, and the same rule with
+  gains certified for a delay varying in [0, D] (``gains --delay-steps D``)
 
 Each imports only those listed before it (no import cycle: test/unit/test_import_cycles.py).
 
