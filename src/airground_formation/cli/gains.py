@@ -23,7 +23,7 @@ delay 0..D (exact augmented model, state [e, u(k-d), ..., u(k-1)]), the delay
 margin (the largest D' stable at every delay 0..D', searched up to max(50, D))
 and the first unstable delay, for the published gains (D <= 100) as for any
 gains it reports; without --published the gains are synthesised certified for a
-delay varying in [0, D] (D <= 30): a common quadratic Lyapunov function of the
+delay varying in [0, D] (D <= 12): a common quadratic Lyapunov function of the
 switched delay model for each channel, smallest gamma first, then fastest
 certified decay, then smallest gains; not with --integral. JSON keys
 delay_steps, delay_margin_steps, first_unstable_delay_steps,
@@ -161,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
             print("gains: " + line, file=sys.stderr, flush=True)
 
         progress("synthesising gains certified for a delay varying in [0, {}] samples (LMI "
-                 "rounds; about 10 s for 8)".format(delay))
+                 "rounds: about 10 s at D = 8, a minute at 12)".format(delay))
         result = synthesize_delay_gains(config, delay, progress=progress)
         report, analysis, gamma_delay = result.report, result.analysis, result.gamma_delay
     else:
@@ -234,7 +234,7 @@ def register(sub) -> None:
                        help="input delay of D samples (integer >= 0): report the spectral "
                             "radius at every constant delay 0..D, the delay margin and the "
                             "first unstable delay; without --published, synthesise gains "
-                            "certified for a delay varying in [0, D] (D <= 30)")
+                            "certified for a delay varying in [0, D] (D <= 12)")
     gains.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     gains.add_argument("--compact", action="store_true", help="with --json: on one line")
     gains.add_argument("--plot", metavar="OUT.png", help="draw the poles and the unit circle")

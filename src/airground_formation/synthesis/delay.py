@@ -118,9 +118,10 @@ from airground_formation.synthesis.problem import (DRONE_AXES, GROUND_BLOCKS,
 #: Largest delay (samples) :func:`delay_margin` searches by default.
 DEFAULT_MAX_DELAY = 50
 
-#: Largest delay (samples) :func:`synthesize_delay_gains` takes: the switched model has
-#: 8 + 6 D states, and the LMIs grow with it.
-MAX_SYNTHESIS_DELAY = 30
+#: Largest delay (samples) :func:`synthesize_delay_gains` takes: each channel's switched
+#: model has up to 2 + D states and D + 1 LMIs, and the solves grow fast with D (about
+#: 10 s of CPU at D = 8, a minute at 12; evaluation, :func:`analyse_delay`, has no limit).
+MAX_SYNTHESIS_DELAY = 12
 
 #: Largest number of coordinate rounds (a new T_b each) of steps 2 and 3.
 MAX_ROUNDS = 6
