@@ -111,8 +111,7 @@ from airground_formation.core import error_system as es
 from airground_formation.errors import ConfigError, SynthesisError
 from airground_formation.synthesis.gains import ControllerGains, GainsConfig
 from airground_formation.synthesis.lmi import GainReport, evaluate_gains, synthesize_gains
-from airground_formation.synthesis.problem import (DRONE_AXES, GROUND_BLOCKS,
-                                                   MAX_BISECTION_STEPS, SynthesisProblem,
+from airground_formation.synthesis.problem import (DRONE_AXES, GROUND_BLOCKS, SynthesisProblem,
                                                    worst_case_cost)
 
 #: Largest delay (samples) :func:`delay_margin` searches by default.
