@@ -27,7 +27,6 @@ class AvoidanceTest(unittest.TestCase):
         tolerance = float(rospy.get_param("~tolerance", 0.5))
         radius = scenario.obstacle_radius
         self.assertTrue(scenario.obstacles, "scenario has no cones")
-        offline = simulate(make_setup(scenario, "ideal"))[0]
         lock = threading.Lock()
         state = {"held": 0.0, "t_bar": None, "monitor": math.inf, "monitor_msgs": 0}
 
@@ -46,6 +45,9 @@ class AvoidanceTest(unittest.TestCase):
         rospy.Subscriber("/formation/error", FormationError, on_error, queue_size=50)
         rospy.Subscriber("/formation/obstacle_distances", ObstacleDistances, on_distances,
                          queue_size=50)
+        # the offline study after the subscriptions: a slow start of it (numba's compile on
+        # a busy machine) must not cost the recording the run's beginning
+        offline = simulate(make_setup(scenario, "ideal"))[0]
         deadline = time.monotonic() + float(rospy.get_param("~wall_timeout", 150.0))
         while time.monotonic() < deadline and not rospy.is_shutdown():
             with lock:

@@ -39,17 +39,6 @@ class FormationTest(unittest.TestCase):
         max_wall = float(rospy.get_param("~max_wall", 0.0))
         formation = bool(rospy.get_param("~formation", True))
         scenario = live_scenario(name)
-        offline = simulate(make_setup(scenario, "ideal"))[0]
-        self.assertIsNotNone(offline.t_bar, "the offline study does not settle")
-        if rospy.get_param("~paper_fails", False):
-            # a start the paper's method cannot form: with its guard, both robots are held
-            # with no safe command (a deadlock); without, they collide
-            self.assertEqual(scenario.avoidance, "safe")
-            paper = with_avoidance(load_scenario(name), "paper")
-            guarded = simulate(make_setup(replace(paper, guard=True), "ideal"))[0]
-            self.assertIsNone(guarded.t_bar, "the paper's guard forms this start")
-            self.assertGreaterEqual(guarded.guard_infeasible_s, 2.0)
-            self.assertTrue(simulate(make_setup(paper, "ideal"))[0].collided)
         tf_buffer = tf2_ros.Buffer()
         tf2_ros.TransformListener(tf_buffer)
         # the newest pose of each body, replaced whole (one assignment) by its callback
@@ -83,6 +72,19 @@ class FormationTest(unittest.TestCase):
 
         rospy.Subscriber("/formation/error", FormationError, on_error, queue_size=50)
         rospy.Subscriber("/clock", Clock, on_clock, queue_size=50)
+        # the offline study after the subscriptions: a slow start of it (numba's compile on
+        # a busy machine) must not cost the recording the run's beginning
+        offline = simulate(make_setup(scenario, "ideal"))[0]
+        self.assertIsNotNone(offline.t_bar, "the offline study does not settle")
+        if rospy.get_param("~paper_fails", False):
+            # a start the paper's method cannot form: with its guard, both robots are held
+            # with no safe command (a deadlock); without, they collide
+            self.assertEqual(scenario.avoidance, "safe")
+            paper = with_avoidance(load_scenario(name), "paper")
+            guarded = simulate(make_setup(replace(paper, guard=True), "ideal"))[0]
+            self.assertIsNone(guarded.t_bar, "the paper's guard forms this start")
+            self.assertGreaterEqual(guarded.guard_infeasible_s, 2.0)
+            self.assertTrue(simulate(make_setup(paper, "ideal"))[0].collided)
         deadline = time.monotonic() + float(rospy.get_param("~wall_timeout", 150.0))
         while time.monotonic() < deadline and not rospy.is_shutdown():
             done_hold = state["held"] >= hold or not formation

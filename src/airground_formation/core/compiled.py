@@ -21,10 +21,10 @@ their source files, so a second process loads the compiled kernel from the cache
 
 numba checks a cached function against its own source file only, not its callees': a
 kernel cached before an edit of ``control.py`` would still run the old law. So before
-the first compilation of a process, :func:`jit` compares a fingerprint of every module
-holding registered functions (path, size, modification time) with the one stored beside
-the cache, and drops the package's cached code when they differ
-(:func:`drop_stale_cache`).
+the first compilation of a process, :func:`jit` compares a fingerprint of the package's
+Python files (path, size, modification time of each: all of them, whatever this process
+imported) with the one stored beside the cache, and drops the package's cached code when
+they differ (:func:`drop_stale_cache`).
 """
 
 import glob
@@ -142,12 +142,14 @@ _CHECKED = []    # [True] once this process has checked the cache
 
 
 def _sources():
+    """Every Python file of the package: the fingerprint must not depend on which modules
+    a process happens to have imported (each kind of process would otherwise drop the
+    others' cache)."""
+    package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     out = []
-    for name in sorted(_MODULES):
-        path = getattr(sys.modules.get(name), "__file__", None)
-        if path:
-            out.append(os.path.abspath(path))
-    return out
+    for folder, _, files in os.walk(package):
+        out.extend(os.path.join(folder, f) for f in files if f.endswith(".py"))
+    return sorted(out)
 
 
 def _cache_dirs(sources):
@@ -163,8 +165,8 @@ def _cache_dirs(sources):
 
 
 def drop_stale_cache() -> bool:
-    """Drop the package's numba cache when a module holding registered functions changed
-    since it was written (see the module docstring). Returns True when it dropped it."""
+    """Drop the package's numba cache when a file of the package changed since it was
+    written (see the module docstring). Returns True when it dropped it."""
     sources = _sources()
     digest = hashlib.sha256()
     for path in sources:
