@@ -28,6 +28,13 @@ the other robot while its centre blocks the way to the goal, and the guard in re
 form (it turns the guard on). Either way a formation whose points R are closer than
 2 (d_Safe + R) + 0.03 = 0.65 m is refused (docs/safety.md, 'The safe mode').
 
+--delay-steps D (or AGENT=D,... over drone, g1, g2; an agent left out: 0) delays each
+agent's command by D samples of dt = 0.02 s (beyond the paper): the plant receives the
+command sent D steps earlier, and nothing (zero) before the first arrives, the input delay
+of 'gains --delay-steps' (synthesis/delay.py). 6 samples are 120 ms: the paper's simulation
+gains are stable up to 4 (docs/study.md, "Delay margins and delay-certified gains").
+0 (the default) is the paper's loop; with a delay the JSON also gives command_delay_steps.
+
 --drone-bias ROLL,PITCH (rad) adds a constant attitude trim bias to the attitude the drone
 flies, --drone-wind AX,AY (m/s^2, world frame) a steady wind's acceleration (beyond the
 paper; they override the scenario's drone_bias / drone_wind). With the paper's PD law the
@@ -54,6 +61,8 @@ examples:
   %(prog)s --scenario my_scenario.yaml --gains my_gains.yaml --bag run.bag
   %(prog)s --scenario line_segment --start-delay g1=1.0 --guard --json
   %(prog)s --scenario line_segment --avoidance safe
+  %(prog)s --scenario triangle_top --delay-steps 6 --gains config/gains_delay8.yaml
+  %(prog)s --scenario triangle_top --delay-steps drone=6,g1=6,g2=6
   %(prog)s --scenario exp_triangle_top --drone-bias 0.02,0.0 --json
   %(prog)s --scenario exp_triangle_top --drone-bias 0.02,0.0 \
       --gains config/gains_experiment_integral.yaml --json
@@ -95,6 +104,45 @@ def parse_start_delays(items, base):
         return parse_start_delay(mapping, base=base)
     except ConfigError as exc:
         raise AirGroundError("--start-delay: {}: {}".format(exc.key, exc.message)) from None
+
+
+def parse_delay_steps(text):
+    """``--delay-steps D`` (every agent) or ``AGENT=D,...`` (drone, g1, g2; an agent left
+    out: 0) as (drone, g1, g2) samples; a bad value is an AirGroundError naming the option."""
+    from airground_formation.errors import ConfigError
+    from airground_formation.study.simulation import (AGENTS, MAX_COMMAND_DELAY,
+                                                      check_command_delay)
+
+    def samples(item, value):
+        try:
+            return int(value.strip(), 10)
+        except ValueError:
+            raise AirGroundError("--delay-steps {}: {!r} is not a whole number of samples "
+                                 "(D, or AGENT=D,... over {})".format(
+                                     text, item, ", ".join(AGENTS))) from None
+    text = text.strip()
+    if "=" not in text:
+        value = samples(text, text)
+        if not 0 <= value <= MAX_COMMAND_DELAY:
+            raise AirGroundError("--delay-steps {}: must be a whole number of samples in "
+                                 "0..{}".format(text, MAX_COMMAND_DELAY))
+        delays = (value,) * len(AGENTS)
+    else:
+        mapping = {}
+        for item in text.split(","):
+            agent, sep, value = item.partition("=")
+            agent = agent.strip()
+            if not sep or agent not in AGENTS:
+                raise AirGroundError("--delay-steps {}: expected AGENT=D with AGENT one of {}, "
+                                     "got {!r}".format(text, ", ".join(AGENTS), item))
+            if agent in mapping:
+                raise AirGroundError("--delay-steps {}: {} given twice".format(text, agent))
+            mapping[agent] = samples(item, value)
+        delays = tuple(mapping.get(a, 0) for a in AGENTS)
+    try:
+        return check_command_delay(delays)
+    except ConfigError as exc:
+        raise AirGroundError("--delay-steps {}: {}".format(text, exc.message)) from None
 
 
 def _with_noise_reading(setup, args):
@@ -145,6 +193,10 @@ def run(args: argparse.Namespace) -> int:
         from dataclasses import replace
         setup = replace(setup, full_drone_model=True)
     setup = _with_noise_reading(setup, args)
+    if args.delay_steps is not None:
+        from dataclasses import replace
+        setup = replace(setup, command_delay=parse_delay_steps(args.delay_steps))
+    delayed = any(setup.command_delay)
     seeds = list(range(args.seed, args.seed + args.runs))
     progress = Progress("simulate") if args.runs >= 50 and not args.quiet else None
     keep = args.runs == 1 and bool(args.bag or args.plot)
@@ -160,21 +212,28 @@ def run(args: argparse.Namespace) -> int:
         display_path(args.gains or scenario.gains_path))
     if scenario.avoidance != "paper":
         header += ", avoidance {}".format(scenario.avoidance)
+    if delayed:
+        header += ", command delay {} samples (dt {:g} s)".format(
+            ", ".join("{} {}".format(a, d) for a, d in zip(("drone", "g1", "g2"),
+                                                          setup.command_delay)), setup.dt)
     if setup.mode == "disturbed":
         header += ", noise {} (V = {:g})".format(
             setup.noise_reading.label,
             setup.noise_reading.block_variance(setup.params.disturbance_variance))
+    delay_key = {"command_delay_steps": dict(zip(("drone", "g1", "g2"), setup.command_delay))
+                 } if delayed else {}
     if args.runs == 1:
         if args.json:
-            print(json.dumps(results[0].as_dict()))
+            print(json.dumps(dict(results[0].as_dict(), **delay_key)))
         else:
             print(header)
             print(_run_text(setup, results[0]))
     else:
         summary = batch_summary(results)
         if args.json:
-            print(json.dumps({"scenario": scenario.name, "mode": setup.mode,
-                              "runs": [r.as_dict() for r in results], "summary": summary}))
+            print(json.dumps(dict({"scenario": scenario.name, "mode": setup.mode,
+                                   "runs": [r.as_dict() for r in results],
+                                   "summary": summary}, **delay_key)))
         else:
             print(header)
             print("  {:>8} {:>10} {:>10} {:>10} {:>9}".format("seed", "t_bar", "t_bar_1",
@@ -224,6 +283,9 @@ def register(sub) -> None:
     sim.add_argument("--avoidance", choices=("paper", "safe"), default=None,
                      help="between the robots: paper (the APF; default: the scenario's) or "
                           "safe (no repulsion, circulation, reciprocal guard)")
+    sim.add_argument("--delay-steps", metavar="D|AGENT=D,...",
+                     help="input delay of D samples on each agent's command (drone, g1, g2; "
+                          "e.g. 6, or drone=6,g1=6,g2=6; 0: none, the default)")
     sim.add_argument("--drone-bias", metavar="ROLL,PITCH",
                      help="drone attitude trim bias, rad (beyond the paper)")
     sim.add_argument("--drone-wind", metavar="AX,AY",

@@ -16,7 +16,10 @@ a steady wind acceleration; the scenario's ``drone_bias``, ``drone_wind``), and 
 drone's integral action (gains with a K_I: the PI law of
 :func:`airground_formation.core.control.drone_attitude_pi`, whose anti-windup acts on the
 tilt limit of the inner loop, ``PhysicalParams.tilt_limit``; the paper's PD law is not
-clipped, as model (5) is not).
+clipped, as model (5) is not), and an input delay of D samples on each agent's command
+(``SimulationSetup.command_delay``; the plant receives the command sent D steps earlier,
+zero before: the augmented model of :mod:`airground_formation.synthesis.delay`, as a
+command link of D dt seconds delays it).
 
 The per-step loop (:func:`_run_kernel`) calls the same control-law functions
 the controller nodes call (:mod:`airground_formation.core.control`); with numba
@@ -28,7 +31,7 @@ number of runs when trajectories are not asked for.
 
 import math
 from dataclasses import dataclass
-from typing import Callable, List, Optional
+from typing import Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -42,6 +45,12 @@ from airground_formation.study.scenario import Scenario
 from airground_formation.synthesis.gains import ControllerGains, load_controller_gains
 
 MODES = ("ideal", "no_apf", "disturbed")
+
+#: The agents of a command delay, in the kernel's order.
+AGENTS = ("drone", "g1", "g2")
+
+#: Largest command delay (samples) a run takes: 2000 s at dt = 0.02 s, far beyond any run.
+MAX_COMMAND_DELAY = 100000
 
 #: Columns of a trajectory array (one row per sample).
 TRAJECTORY_COLUMNS = ("drone_x", "drone_y", "drone_vx", "drone_vy",
@@ -85,12 +94,16 @@ class SimulationSetup:
     full_drone_model: bool = False
     guard: GuardParams = GuardParams()
     noise_reading: NoiseReading = PER_STEP   # how d(k) of (15) is made (study/noise.py)
+    # samples by which each agent's command reaches its plant (drone, g1, g2); beyond the
+    # paper (its loop has none): the input delay of synthesis/delay.py
+    command_delay: Tuple[int, int, int] = (0, 0, 0)
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ConfigError("mode", "must be one of {}, got {!r}".format(", ".join(MODES),
                                                                          self.mode))
         check_reading(self.noise_reading, self.dt)
+        check_command_delay(self.command_delay)
 
     @property
     def dt(self) -> float:
@@ -105,6 +118,26 @@ class SimulationSetup:
     @property
     def n_steps(self) -> int:
         return int(round(self.scenario.duration / self.dt))
+
+
+def check_command_delay(delay: Sequence[int], key: str = "command_delay") -> Tuple[int, ...]:
+    """``delay`` as (drone, g1, g2) samples, each a whole number in 0..MAX_COMMAND_DELAY;
+    otherwise a ConfigError naming ``key``."""
+    try:
+        items = tuple(delay)
+    except TypeError:
+        items = ()
+    if len(items) != len(AGENTS):
+        raise ConfigError(key, "must give {} delays ({}), got {!r}".format(
+            len(AGENTS), ", ".join(AGENTS), delay))
+    out = []
+    for agent, value in zip(AGENTS, items):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) \
+                or not 0 <= value <= MAX_COMMAND_DELAY:
+            raise ConfigError(key, "{}: must be a whole number of samples in 0..{}, got "
+                              "{!r}".format(agent, MAX_COMMAND_DELAY, value))
+        out.append(int(value))
+    return tuple(out)
 
 
 def make_setup(scenario: Scenario, mode: str = "ideal", gains_path: Optional[str] = None,
@@ -128,7 +161,7 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
                 drone_disturbance, k_1, k_2, targets, limits, obs_x, obs_y,
                 apf_enabled, halt_on_collision, collision_distance, full_drone, drone_mass,
                 delay_steps, guard_enabled, guard_params, safe_avoidance, safe_params,
-                errors_out, d12_out, traj_out, guard_out):
+                command_delay, errors_out, d12_out, traj_out, guard_out):
     """Step the fleet for each run of the batch; see the module docstring.
 
     x0[n] = (drone x, y, vx, vy, g1 x, y, theta, g2 x, y, theta), world frame.
@@ -144,6 +177,11 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
     repulsion between the robots, the circulation, the reciprocal guard; needs
     guard_enabled); safe_params = (circulation band, the share of the G1-G2 barrier each
     robot keeps in the reciprocal guard).
+    command_delay[n] = (drone, g1, g2): an input delay in samples on each agent's command
+    (beyond the paper): the plant receives at step k the command sent at step k - D, zero
+    for k < D (the augmented model of :mod:`airground_formation.synthesis.delay`); the
+    command sent is the controller's, after the guard; a halt acts on the plant at once.
+    All zeros: the command of the step, as without a delay (the same numbers).
     errors_out: [N, n_steps + 1, 6]; d12_out: [N, n_steps + 1]; traj_out:
     [N or 0, n_steps + 1, 16] (columns TRAJECTORY_COLUMNS); guard_out[n] = (steps at
     which a guard changed a command, steps at which a guard found no safe command).
@@ -178,7 +216,15 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
         others_x[j + 1] = obs_x[j]
         others_y[j + 1] = obs_y[j]
         others_limit[j + 1] = guard_params[5]
+    # The commands in flight: a ring of the last n_ring sent (phi, theta, v1, w1, v2, w2).
+    n_ring = 1
     for n in range(n_runs):
+        for a in range(3):
+            if command_delay[n, a] + 1 > n_ring:
+                n_ring = command_delay[n, a] + 1
+    sent = np.zeros((n_ring, 6))
+    for n in range(n_runs):
+        sent[:, :] = 0.0
         target = FormationTarget(targets[n, 0], targets[n, 1], targets[n, 2], targets[n, 3],
                                  targets[n, 4], targets[n, 5])
         ax, ay, avx, avy = x0[n, 0], x0[n, 1], x0[n, 2], x0[n, 3]
@@ -286,6 +332,29 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
                     guard_out[n, 1] += 1
             if halted:
                 v1, w1, v2, w2 = 0.0, 0.0, 0.0, 0.0
+            # The commands the plant receives: those sent command_delay steps ago (zero
+            # before the first arrives), the robots' stopped at once by a halt.
+            slot = k % n_ring
+            sent[slot, 0], sent[slot, 1] = phi, theta
+            sent[slot, 2], sent[slot, 3] = v1, w1
+            sent[slot, 4], sent[slot, 5] = v2, w2
+            a_phi, a_theta = phi, theta
+            a_v1, a_w1, a_v2, a_w2 = v1, w1, v2, w2
+            if command_delay[n, 0] > 0:
+                a_phi, a_theta = 0.0, 0.0
+                if k >= command_delay[n, 0]:
+                    old = (k - command_delay[n, 0]) % n_ring
+                    a_phi, a_theta = sent[old, 0], sent[old, 1]
+            if command_delay[n, 1] > 0:
+                a_v1, a_w1 = 0.0, 0.0
+                if k >= command_delay[n, 1] and not halted:
+                    old = (k - command_delay[n, 1]) % n_ring
+                    a_v1, a_w1 = sent[old, 2], sent[old, 3]
+            if command_delay[n, 2] > 0:
+                a_v2, a_w2 = 0.0, 0.0
+                if k >= command_delay[n, 2] and not halted:
+                    old = (k - command_delay[n, 2]) % n_ring
+                    a_v2, a_w2 = sent[old, 4], sent[old, 5]
             if record:
                 row = traj_out[n, k]
                 row[0], row[1], row[2], row[3] = ax, ay, avx, avy
@@ -296,8 +365,8 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
             if k == n_steps:
                 break
             # Plant: explicit Euler with the inputs held over the step.
-            phi_f = phi + drone_disturbance[0]      # the attitude flown: trim bias
-            theta_f = theta + drone_disturbance[1]
+            phi_f = a_phi + drone_disturbance[0]    # the attitude flown: trim bias
+            theta_f = a_theta + drone_disturbance[1]
             if full_drone:
                 thrust = models.z_controller_thrust(phi_f, theta_f, 0.0, drone_mass, g)
                 acc_xf, acc_yf, _ = models.drone_acceleration_full(phi_f, theta_f, thrust,
@@ -310,8 +379,8 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
             ax, ay = ax + dt * avx, ay + dt * avy
             avx, avy = avx + dt * acc_x, avy + dt * acc_y
             px1, py1, px2, py2 = x1, y1, x2, y2
-            x1, y1, th1 = models.unicycle_step(x1, y1, th1, v1, w1, dt)
-            x2, y2, th2 = models.unicycle_step(x2, y2, th2, v2, w2, dt)
+            x1, y1, th1 = models.unicycle_step(x1, y1, th1, a_v1, a_w1, dt)
+            x2, y2, th2 = models.unicycle_step(x2, y2, th2, a_v2, a_w2, dt)
 
 
 def initial_state(scenario: Scenario) -> np.ndarray:
@@ -358,7 +427,8 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
     The start delays and the guard are the scenario's (``start_delay``, ``guard``).
     A batch may vary the runs: ``initial_states`` [N, 10] (as :func:`initial_state`),
     ``targets`` [N, 6] (the fields of :class:`FormationTarget`) and ``start_delays``
-    [N, 3] (s: drone, g1, g2), one row per seed, replace the scenario's.
+    [N, 3] (s: drone, g1, g2), one row per seed, replace the scenario's. The command delay
+    (``setup.command_delay``) is the same for every run of the batch.
     """
     seeds = [None] if seeds is None else list(seeds)
     n_steps = setup.n_steps
@@ -393,6 +463,8 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
     safe = sc.avoidance == "safe"
     safe_params = np.array([avoidance.CIRCULATION_BAND, avoidance.RECIPROCAL_SHARE],
                            dtype=float)
+    command_delay = np.ascontiguousarray(
+        np.tile(np.asarray(setup.command_delay, dtype=np.int64), (n_runs, 1)))
     run = kernel or compiled.jit(_run_kernel)
     results = []  # type: List[RunResult]
     for start in range(0, n_runs, chunk):
@@ -401,6 +473,7 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
         x0 = np.ascontiguousarray(all_x0[start:start + m])
         tg = np.ascontiguousarray(all_targets[start:start + m])
         dl = np.ascontiguousarray(all_delays[start:start + m])
+        cd = np.ascontiguousarray(command_delay[start:start + m])
         if disturbed:
             noise = np.stack([noise_sequence(s, n_steps, dt, setup.params.disturbance_variance,
                                              setup.noise_reading) for s in part])
@@ -414,7 +487,8 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
             setup.tilt_limit, drone_disturbance, k_1, k_2, tg,
             setup.limits, obs_x, obs_y, setup.mode != "no_apf", setup.mode == "no_apf",
             collision_distance, setup.full_drone_model, setup.params.drone_mass,
-            dl, sc.guard or safe, guard_params, safe, safe_params, errors, d12, traj, guard_counts)
+            dl, sc.guard or safe, guard_params, safe, safe_params, cd, errors, d12, traj,
+            guard_counts)
         chunk_results = summarize_series(times, errors, d12, sc.epsilon, collision_distance, part)
         for n, res in enumerate(chunk_results):
             if sc.guard or safe:
