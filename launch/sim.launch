@@ -15,6 +15,7 @@
   <arg name="latency" default="0.0" doc="mocap latency (s)"/>
   <arg name="dropout" default="0.0" doc="probability that a mocap sample is lost"/>
   <arg name="watchdog" default="0.25" doc="robots' command watchdog (s)"/>
+  <arg name="command_latency" default="0" doc="the command link's delay in the stub: each command acts this many seconds of simulated time after the stub received it, for every body (0.12) or per body (g1=0.12,g2=0.12,drone=0.12; a body left out: 0); 0: at once (docs/study.md, 'A command delay in the study and the stub')"/>
   <arg name="stale_timeout" default="0.1" doc="a pose older than this (s of sim time, whatever the rate) is stale"/>
   <arg name="stub_args" default="" doc="more stub options (e.g. --blackout g1:10:10.5)"/>
   <arg name="command_port" default="7410"/>
@@ -64,6 +65,7 @@
         args="--scenario $(arg scenario) --rate $(arg rate) --command-port $(arg command_port)
               --mocap-port $(arg mocap_port) --noise $(arg noise) --latency $(arg latency)
               --dropout $(arg dropout) --watchdog $(arg watchdog) --max-lag $(arg max_lag)
+              --command-latency $(arg command_latency)
               --mocap-format $(arg mocap_format) --natnet-version $(arg natnet_version)
               --natnet-command-port $(arg natnet_command_port)
               --natnet-data-port $(arg natnet_data_port) --up-axis $(arg up_axis)

@@ -165,3 +165,131 @@ def test_a_delay_longer_than_the_run_leaves_the_plant_at_rest(root):
     traj = res.trajectory
     assert np.all(traj[:, :10] == traj[0, :10])
     assert math.isclose(res.min_center_distance_12, res.center_distance_12[0])
+
+
+# ----------------------------------------------------------------------------------------
+# The stub: --command-latency (stub/world.py, stub/server.py, cli/stub.py)
+
+from airground_formation import cli  # noqa: E402
+from airground_formation.cli.stub import command_latencies  # noqa: E402
+from airground_formation.errors import AirGroundError  # noqa: E402
+from airground_formation.station import protocol as proto  # noqa: E402
+from airground_formation.stub.build import StubOptions, build_stub  # noqa: E402
+from airground_formation.stub.server import Link  # noqa: E402
+from airground_formation.stub.world import StubConfig, StubWorld  # noqa: E402
+
+STARTS = {"drone": (0.0, 0.0), "g1": (1.0, 0.0, 0.0), "g2": (2.0, 0.0, 0.0)}
+
+
+def _world(latency=()):
+    return StubWorld(STARTS, StubConfig(mocap_noise=0.0, mocap_heading_noise=0.0,
+                                        command_latency=latency))
+
+
+def _run_world(world, until):
+    while world.time < until - 1e-9:
+        world.step()
+
+
+def test_a_command_acts_its_latency_after_its_receipt():
+    world = _world((("g1", 0.12), ("drone", 0.06)))
+    _run_world(world, 0.1)
+    received = world.time
+    world.command_twist("g1", 0.3, 0.1)
+    world.command_twist("g2", 0.2, 0.0)          # no latency: at once
+    world.command_attitude(0.05, -0.02)
+    g1, g2, drone = world.unicycles["g1"], world.unicycles["g2"], world.drone
+    assert (g2.v, g2.omega) == (0.2, 0.0) and g2.last_command == received
+    seen = []
+    while world.time < received + 0.2:
+        seen.append((world.time, g1.v, drone.phi_cmd))
+        world.step()
+    for t, v, phi in seen:
+        assert v == (0.3 if t >= received + 0.12 - 1e-9 else 0.0), (t, v)
+        assert phi == (0.05 if t >= received + 0.06 - 1e-9 else 0.0), (t, phi)
+    # the watchdog counts from when the command acted, not from its receipt
+    assert abs(g1.last_command - (received + 0.12)) < 1e-9
+    assert world.commands_delayed == 2 and world.commands_in_flight == 0
+
+
+def test_delayed_commands_act_in_the_order_received():
+    world = _world((("drone", 0.1),))
+    world.command_attitude(0.1, 0.0)
+    world.command_drone_mode(proto.DroneMode.LAND)
+    world.command_attitude(0.2, 0.0)
+    _run_world(world, 0.05)
+    assert world.drone.mode == "flying" and world.commands_in_flight == 3
+    _run_world(world, 0.11)
+    assert world.drone.mode == "landing" and world.drone.phi_cmd == 0.2
+    assert world.commands_in_flight == 0
+
+
+def test_no_latency_is_todays_stub():
+    """The world commanded through its new entry points with no latency moves exactly as
+    one whose bodies are commanded directly, as the server did before."""
+    new, old = _world(), _world()
+    for k in range(400):
+        t = new.time
+        v, w, phi = 0.4 * math.sin(0.03 * k), 0.3 * math.cos(0.05 * k), 0.1 * math.sin(0.02 * k)
+        if k % 10 == 0:
+            new.command_twist("g1", v, w)
+            new.command_attitude(phi, -phi)
+            old.unicycles["g1"].command(v, w, t)
+            old.drone.command_attitude(phi, -phi, t)
+        new.step()
+        old.step()
+    assert new.unicycles["g1"].pose() == old.unicycles["g1"].pose()
+    assert new.drone.pose() == old.drone.pose() and new.commands_delayed == 0
+
+
+def test_the_server_passes_the_links_commands_through_the_latency():
+    stub = build_stub(StubOptions(STARTS, StubConfig(command_latency=(("g1", 0.04),)),
+                                  command_port=0, mocap_addr=("127.0.0.1", 9)))
+    try:
+        world, server = stub.world, stub.server
+        link = Link(sock=None, peer=("127.0.0.1", 1), opened=0.0)
+        server._handle(link, proto.decode(proto.encode_hello(1, "g1")))
+        server._handle(link, proto.decode(proto.encode_twist(2, proto.Twist(0.0, 0.25, 0.0))))
+        assert server.counters.frames == 2 and world.unicycles["g1"].v == 0.0
+        _run_world(world, 0.04)
+        assert world.unicycles["g1"].v == 0.25
+    finally:
+        server.close()
+
+
+def test_command_latency_syntax():
+    assert command_latencies("0", STARTS, "s") == ()
+    assert command_latencies("0.12", STARTS, "s") == (("drone", 0.12), ("g1", 0.12),
+                                                      ("g2", 0.12))
+    assert command_latencies(" g2=0.1, drone=0.05 ", STARTS, "s") == (("drone", 0.05),
+                                                                       ("g2", 0.1))
+    assert command_latencies("g1=0", STARTS, "s") == ()
+
+
+@pytest.mark.parametrize("value,needle", [
+    ("-0.1", "need seconds in 0..1"), ("1.5", "need seconds in 0..1"),
+    ("nan", "need seconds in 0..1"), ("inf", "need seconds in 0..1"),
+    ("fast", "need seconds in 0..1"), ("g1=", "need seconds in 0..1"),
+    ("g9=0.1", "no body 'g9' in scenario triangle_top"),
+    ("jammer=0.1", "no body 'jammer'"), ("g1=0.1,g1=0.2", "g1 given twice"),
+])
+def test_bad_command_latency_names_the_option(value, needle, capsys):
+    assert cli.main(["stub", "--scenario", "triangle_top", "--insecure",
+                     "--command-latency", value]) == 2
+    err = capsys.readouterr().err
+    assert "--command-latency {}".format(value.strip()) in err and needle in err, err
+    with pytest.raises(AirGroundError):
+        command_latencies(value, STARTS, "triangle_top")
+
+
+def test_the_stub_says_its_latency(capsys):
+    assert cli.main(["stub", "--scenario", "triangle_top", "--insecure", "--duration", "0.05",
+                     "--command-port", "0", "--mocap-format", "datagram", "--mocap-port", "9",
+                     "--rate", "50", "--command-latency", "g1=0.12,g2=0.12,drone=0.12"]) == 0
+    out = capsys.readouterr().out
+    assert "stub: command latency drone 0.12, g1 0.12, g2 0.12 (s of simulated time" in out
+    assert "stub: command latency: 0 commands acted late, 0 still in flight" in out
+    assert cli.main(["stub", "--scenario", "triangle_top", "--insecure", "--duration", "0.05",
+                     "--command-port", "0", "--mocap-format", "datagram", "--mocap-port", "9",
+                     "--rate", "50"]) == 0
+    assert "command latency" not in capsys.readouterr().out

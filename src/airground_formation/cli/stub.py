@@ -71,6 +71,41 @@ def _stream_windows(flag: str, windows, starts, scenario_name: str):
     return tuple(out)
 
 
+#: The longest command latency the stub takes (s of simulated time), as --latency's bound.
+MAX_COMMAND_LATENCY = 1.0
+
+
+def command_latencies(text: str, starts, scenario_name: str):
+    """``--command-latency S`` (every body) or ``BODY=S,...`` (a body left out: 0) as the
+    StubConfig's ((body, s), ...); a bad value is an AirGroundError naming the option."""
+    def seconds(item, value):
+        try:
+            out = float(value)
+        except ValueError:
+            out = math.nan
+        if not (math.isfinite(out) and 0 <= out <= MAX_COMMAND_LATENCY):
+            raise AirGroundError("--command-latency {}: {!r}: need seconds in 0..{:g} (S, or "
+                                 "BODY=S,... over {})".format(text, item, MAX_COMMAND_LATENCY,
+                                                              ", ".join(sorted(starts))))
+        return out
+    text = text.strip()
+    if "=" not in text:
+        value = seconds(text, text)
+        return tuple((body, value) for body in sorted(starts) if value > 0)
+    mapping = {}
+    for item in text.split(","):
+        body, _, value = item.partition("=")
+        body = body.strip()
+        if body not in starts:
+            raise AirGroundError("--command-latency {}: no body {!r} in scenario {} (bodies: "
+                                 "{})".format(text, body, scenario_name,
+                                              ", ".join(sorted(starts))))
+        if body in mapping:
+            raise AirGroundError("--command-latency {}: {} given twice".format(text, body))
+        mapping[body] = seconds(item, value)
+    return tuple((body, mapping[body]) for body in sorted(mapping) if mapping[body] > 0)
+
+
 #: The fastest real-time factor at which the live graph was measured faithful to the
 #: offline study on a 2-core machine (docs/reliability.md, "Timing jitter"): at x3, 20 of
 #: 20 skewed launches formed without collision; at x4 and x5 line_segment never settled
@@ -125,6 +160,7 @@ def run(args: argparse.Namespace) -> int:
                     and 0 <= window[1] < window[2]):
                 raise AirGroundError("{}: need 0 <= START < END, got {}:{}".format(
                     flag, window[1], window[2]))
+    latencies = command_latencies(args.command_latency, starts, scenario.name)
     pauses = _stream_windows("--mocap-pause", args.mocap_pause, starts, scenario.name)
     bursts = _stream_windows("--mocap-burst", args.mocap_burst, starts, scenario.name)
     config = StubConfig(mocap_rate=args.mocap_rate, mocap_noise=args.noise,
@@ -137,7 +173,8 @@ def run(args: argparse.Namespace) -> int:
                                                             scenario.drone_bias),
                         drone_wind=drone_disturbance_option("--drone-wind", args.drone_wind,
                                                             scenario.drone_wind),
-                        stream_untracked=args.mocap_format == "natnet")
+                        stream_untracked=args.mocap_format == "natnet",
+                        command_latency=latencies)
     pacer = None
     if args.max_lag > 0:
         pacer = Pacer(max_lag=args.max_lag)
@@ -166,6 +203,9 @@ def run(args: argparse.Namespace) -> int:
     if any(config.drone_bias) or any(config.drone_wind):
         print("stub: drone trim bias (roll, pitch) = ({:g}, {:g}) rad, wind = ({:g}, {:g}) "
               "m/s^2".format(*(config.drone_bias + config.drone_wind)), flush=True)
+    if latencies:
+        print("stub: command latency {} (s of simulated time after receipt)".format(
+            ", ".join("{} {:g}".format(b, v) for b, v in latencies)), flush=True)
     try:
         server.run(duration=args.duration)
     finally:
@@ -179,6 +219,9 @@ def run(args: argparse.Namespace) -> int:
                   world.mocap.held,
                   sum(u.watchdog_stops for u in world.unicycles.values())), flush=True)
         print("stub: command links: {}".format(auth.counters.summary()), flush=True)
+        if latencies:
+            print("stub: command latency: {} commands acted late, {} still in flight".format(
+                world.commands_delayed, world.commands_in_flight), flush=True)
         if pacer is not None:
             print("stub: paced: held back in {} passes, {:.2f} s of wall time standing still "
                   "for the station (--max-lag {:g} s)".format(pacer.holds, pacer.held_wall,
@@ -264,6 +307,11 @@ def register(sub) -> None:
     stub.add_argument("--drone-wind", metavar="AX,AY",
                       help="steady wind acceleration on the drone, m/s^2, world frame "
                            "(default: the scenario's drone_wind, else 0)")
+    stub.add_argument("--command-latency", default="0", metavar="S|BODY=S,...",
+                      help="the command link's delay: each command (TWIST, ATTITUDE, "
+                           "DRONE_MODE) acts S s of simulated time after the stub received "
+                           "it, for every body or per body (e.g. g1=0.12,g2=0.12,drone=0.12; "
+                           "a body left out: 0); 0..1 s (0: at once, the default)")
     stub.add_argument("--watchdog", type=float, default=0.25, help="command watchdog, s (0.25)")
     stub.add_argument("--max-lag", type=float, default=0.0, metavar="S",
                       help="pacing: never run more than S s of simulated time ahead of the "

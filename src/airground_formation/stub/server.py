@@ -137,7 +137,6 @@ class StubServer(FrameServer):
 
     def _handle(self, link: Link, frame: proto.Frame) -> None:
         world = self.world
-        now = world.time
         try:
             if frame.type == proto.FrameType.HELLO:
                 name = proto.decode_hello(frame)
@@ -159,16 +158,16 @@ class StubServer(FrameServer):
                 return
             elif frame.type == proto.FrameType.TWIST and link.body in world.unicycles:
                 msg = proto.decode_twist(frame)
-                world.unicycles[link.body].command(msg.v, msg.omega, now)
+                world.command_twist(link.body, msg.v, msg.omega)   # after its latency
                 if self.pacer is not None:
                     self.pacer.command(link.body, msg.stamp, self.clock())
             elif frame.type == proto.FrameType.ATTITUDE and link.body == "drone":
                 msg = proto.decode_attitude(frame)
-                world.drone.command_attitude(msg.roll, msg.pitch, now)
+                world.command_attitude(msg.roll, msg.pitch)
                 if self.pacer is not None:
                     self.pacer.command(link.body, msg.stamp, self.clock())
             elif frame.type == proto.FrameType.DRONE_MODE and link.body == "drone":
-                world.drone.command_mode(proto.decode_drone_mode(frame)[1])
+                world.command_drone_mode(proto.decode_drone_mode(frame)[1])
             elif frame.type == proto.FrameType.KEEPALIVE:
                 proto.decode_keepalive(frame)
             else:

@@ -18,6 +18,10 @@ ROS-free and I/O-free: :mod:`airground_formation.stub.server` wraps it in socket
 * Faults to inject (docs/reliability.md): scheduled blackouts, bad poses (NaN, inf,
   out of the arena, implausible jumps) in a window, and link outages (the server closes
   and refuses a robot's link in a window).
+* The command link's delay (beyond the paper, ``command_latency``): each command a body
+  receives (TWIST, ATTITUDE, DRONE_MODE) acts ``latency`` seconds of simulated time after
+  its receipt, in the order received, as a link or a driver that late would apply it (the
+  watchdog counts from when it acts). 0 (the default) for a body: at once, as before.
 * Timing faults of the mocap stream (what a busy machine or network does to it, "Timing
   jitter" in docs/reliability.md): pauses that drop the samples of a window, bursts that
   hold them and send them all at the window's end, and a random delay of each send time
@@ -71,7 +75,14 @@ class StubConfig:
     start_airborne: bool = True        # the study starts with the drone hovering
     drone_bias: Tuple[float, float] = (0.0, 0.0)   # rad, (roll, pitch) added to the attitude flown
     drone_wind: Tuple[float, float] = (0.0, 0.0)   # m/s^2, world frame {I}, while airborne
+    # (body, s): the commands of that body act s seconds (sim time) after their receipt;
+    # a body not named: at once
+    command_latency: Tuple[Tuple[str, float], ...] = ()
     seed: int = 0
+
+    def latency_of(self, body: str) -> float:
+        """The command latency of ``body`` (s; 0 when it is not named)."""
+        return next((s for b, s in self.command_latency if b == body), 0.0)
 
 
 class Unicycle:
@@ -258,6 +269,10 @@ class StubWorld:
         # its own stream, so that turning jitter on changes no pose's noise
         self._jitter_rng = np.random.default_rng([config.seed, 1])
         self.mocap = MocapCounters()
+        # commands in flight on a link with a latency: (due time, sequence, body, kind, args)
+        self._commands = []  # type: List[Tuple[float, int, str, str, Tuple]]
+        self._command_seq = 0
+        self.commands_delayed = 0   # commands that acted after their link's latency
 
     @property
     def bodies(self) -> List[str]:
@@ -266,6 +281,48 @@ class StubWorld:
     def step(self) -> List[Pose]:
         """Advance one physics step; return the mocap poses released at the new time."""
         return [s.pose for s in self.step_samples() if s.tracked]
+
+    # --- commands ------------------------------------------------------------------------
+    def command_twist(self, body: str, v: float, omega: float) -> None:
+        """A TWIST for unicycle ``body``, received now: it acts after the body's latency."""
+        self._command(body, "twist", (v, omega))
+
+    def command_attitude(self, roll: float, pitch: float) -> None:
+        """An ATTITUDE for the drone, received now."""
+        self._command("drone", "attitude", (roll, pitch))
+
+    def command_drone_mode(self, mode: DroneMode) -> None:
+        """A DRONE_MODE for the drone, received now."""
+        self._command("drone", "mode", (mode,))
+
+    @property
+    def commands_in_flight(self) -> int:
+        """Commands received and not yet acting (their latency not yet over)."""
+        return len(self._commands)
+
+    def _command(self, body: str, kind: str, args: Tuple) -> None:
+        latency = self.config.latency_of(body)
+        if latency <= 0.0:
+            self._apply(body, kind, args)
+            return
+        heapq.heappush(self._commands, (self.time + latency, self._command_seq, body, kind,
+                                        args))
+        self._command_seq += 1
+
+    def _apply(self, body: str, kind: str, args: Tuple) -> None:
+        if kind == "twist":
+            self.unicycles[body].command(args[0], args[1], self.time)
+        elif kind == "attitude":
+            self.drone.command_attitude(args[0], args[1], self.time)
+        else:
+            self.drone.command_mode(args[0])
+
+    def _release_commands(self) -> None:
+        """The delayed commands whose time has come act, in the order received."""
+        while self._commands and self._commands[0][0] <= self.time + 1e-12:
+            _, _, body, kind, args = heapq.heappop(self._commands)
+            self._apply(body, kind, args)
+            self.commands_delayed += 1
 
     def step_samples(self) -> List[MocapSample]:
         """Advance one physics step; return the mocap samples released at the new time
@@ -277,6 +334,8 @@ class StubWorld:
             robot.step(dt, self.time)
         self._steps += 1
         self.time = self._steps * dt
+        if self._commands:
+            self._release_commands()   # those due now act from now on
         if self.time + 1e-12 >= self._mocap_samples / self.config.mocap_rate:
             self._sample_mocap()
             self._mocap_samples += 1
