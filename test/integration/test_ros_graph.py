@@ -22,7 +22,8 @@ ROSTESTS = ("formation_triangle_top.test", "formation_line_segment.test",
             "fault_bad_poses.test", "fault_link_loss.test", "fault_respawn.test",
             "start_skew_estop.test", "start_no_barrier.test", "start_bridge_late.test",
             "fault_mocap_pause.test", "supervisor_resubscribe.test",
-            "jetbot_ros_backend.test", "safe_deadlock_pair.test")
+            "jetbot_ros_backend.test", "safe_deadlock_pair.test",
+            "delay_certified_120ms.test", "delay_paper_120ms.test")
 
 
 #: The stub's ports a rostest of the graph takes as arguments (sim.launch's).

@@ -8,7 +8,13 @@ tf2_ros's own buffer, is the pose of the same stamp.
 With ~formation false only the clock and the TF are checked: an unpaced run (max_lag 0)
 at a rate the machine cannot keep under load is not faithful (docs/reliability.md), so
 whether it forms as the offline study says depends on how busy the machine is, and the
-paced rostests are the ones that check the formation."""
+paced rostests are the ones that check the formation.
+
+With ~delay_steps (D or AGENT=D,..., as simulate --delay-steps; 0 by default) the offline
+study the live t-bar is compared with has that input delay on the commands (the stub's
+command_latency:= on the live side); it runs with the controllers' own gains (their
+~gains, sim.launch's gains:=; empty: the scenario's), as live_scenario takes their
+avoidance mode."""
 
 import math
 import sys
@@ -22,6 +28,7 @@ import tf2_ros
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 
+from airground_formation.cli.simulate import parse_delay_steps
 from airground_formation.msg import FormationError
 from airground_formation.study.scenario import load_scenario, with_avoidance
 from airground_formation.study.simulation import make_setup, simulate
@@ -39,6 +46,8 @@ class FormationTest(unittest.TestCase):
         max_wall = float(rospy.get_param("~max_wall", 0.0))
         formation = bool(rospy.get_param("~formation", True))
         scenario = live_scenario(name)
+        delay = parse_delay_steps(str(rospy.get_param("~delay_steps", 0)))
+        gains = rospy.get_param("/g1_controller/gains", "") or None
         tf_buffer = tf2_ros.Buffer()
         tf2_ros.TransformListener(tf_buffer)
         # the newest pose of each body, replaced whole (one assignment) by its callback
@@ -74,7 +83,8 @@ class FormationTest(unittest.TestCase):
         rospy.Subscriber("/clock", Clock, on_clock, queue_size=50)
         # the offline study after the subscriptions: a slow start of it (numba's compile on
         # a busy machine) must not cost the recording the run's beginning
-        offline = simulate(make_setup(scenario, "ideal"))[0]
+        offline = simulate(replace(make_setup(scenario, "ideal", gains_path=gains),
+                                   command_delay=delay))[0]
         self.assertIsNotNone(offline.t_bar, "the offline study does not settle")
         if rospy.get_param("~paper_fails", False):
             # a start the paper's method cannot form: with its guard, both robots are held
@@ -92,10 +102,11 @@ class FormationTest(unittest.TestCase):
             if done_hold and done_span:
                 break
             time.sleep(0.05)
-        rospy.loginfo("check_formation %s: live t_bar %s, offline %.2f, min d12 %.3f, "
-                      "collision %s, %d samples, %s s wall for %s s sim", name, state["t_bar"],
-                      offline.t_bar, state["min_d12"], state["collision"], state["n"],
-                      state["span_wall"], sim_span)
+        rospy.loginfo("check_formation %s: live t_bar %s, offline %.2f (command delay %s "
+                      "samples, gains %s), min d12 %.3f, collision %s, %d samples, %s s wall "
+                      "for %s s sim", name, state["t_bar"], offline.t_bar, delay,
+                      gains or "the scenario's", state["min_d12"], state["collision"],
+                      state["n"], state["span_wall"], sim_span)
         self.assertGreater(state["n"], 0, "no /formation/error received")
         if formation:
             self.assertGreaterEqual(state["held"], hold,
