@@ -267,3 +267,50 @@ def test_a_stale_numba_cache_is_dropped_when_a_callee_changes(tmp_path, monkeypa
     assert not compiled.drop_stale_cache() and cached.exists()   # nothing changed
     module.write_text("x = 22\n")               # the callee changed
     assert compiled.drop_stale_cache() and not cached.exists()
+
+
+def _bodies(*rows):
+    """Arrays of guard rows: each (x, y, vx, vy, limit, share)."""
+    cols = list(zip(*rows))
+    z = np.zeros(len(rows))
+    return (np.array(cols[0], float), np.array(cols[1], float), np.array(cols[2], float),
+            np.array(cols[3], float), z, z, np.array(cols[4], float), z,
+            np.array(cols[5], float))
+
+
+def _recover(x, y, theta, omega_nom, bodies):
+    ox, oy, ovx, ovy, hd, sp, lim, mar, share = bodies
+    return avoidance.safe_guard_command(x, y, theta, 0.0, omega_nom, ox, oy, ovx, ovy, hd, sp,
+                                        lim, mar, share, 0.5, 0.5, 0.02, 25.0, 0.0, 0.18 ** 2)
+
+
+def test_the_recovery_never_gives_up_a_cone_it_is_clear_of():
+    """The review's case: within the other robot's limit, square to it, a cone just ahead
+    (clear of its limit): backing out must not drive into the cone."""
+    bodies = _bodies((-0.02, 0.25, 0.0, 0.0, LIMIT, 0.5), (0.257, 0.0, 0.0, 0.0, 0.255, 1.0))
+    x, y, th = 0.0, 0.0, 0.0
+    closest_cone = math.inf
+    for _ in range(400):      # 8 s: it turns until its heading opens a way out
+        v, w, _, ok = _recover(x, y, th, 0.0, bodies)
+        x, y, th = models.unicycle_step(x, y, th, v, w, 0.02)
+        closest_cone = min(closest_cone, math.hypot(x - 0.257, y))
+    assert closest_cone >= 0.255 - 1e-9
+    # and it gets out: away from the robot, the cone still kept
+    assert math.hypot(x + 0.02, y - 0.25) >= LIMIT - 1e-6
+
+
+def test_the_circulation_does_not_go_round_to_a_goal_within_the_limit():
+    # the goal lies 0.25 m from the other centre (limit 0.285): nothing to go round to
+    assert avoidance.circulation(0.4, 0.0, -1.0, 0.0, 0.25, 0.0, 0.0, 0.0, LIMIT, BAND) == \
+        (0.4, 0.0)
+
+
+def test_back_to_paper_the_guard_stays_only_where_it_was_asked_for():
+    implied = parse_scenario(_scenario_data((1.0, 0.0), avoidance="safe"))
+    assert implied.guard and not with_avoidance(implied, "paper").guard
+    explicit = parse_scenario(_scenario_data((1.0, 0.0), avoidance="safe", guard=True))
+    assert with_avoidance(explicit, "paper").guard
+    paper_guarded = parse_scenario(_scenario_data((1.0, 0.0), guard=True))
+    assert with_avoidance(with_avoidance(paper_guarded, "safe"), "paper").guard
+    assert not with_avoidance(with_avoidance(load_scenario("line_segment"), "safe"),
+                              "paper").guard

@@ -180,13 +180,14 @@ def run(args: argparse.Namespace) -> int:
                                                 scenario.drone_bias),
             drone_wind=drone_disturbance_option("--drone-wind", args.drone_wind,
                                                 scenario.drone_wind))
-    if args.start_delay or args.guard:
-        from dataclasses import replace
-        scenario = replace(scenario, guard=scenario.guard or args.guard,
-                           start_delay=parse_start_delays(args.start_delay, scenario.start_delay))
     if args.avoidance is not None:
         from airground_formation.study.scenario import with_avoidance
         scenario = with_avoidance(scenario, args.avoidance)
+    if args.start_delay or args.guard:
+        from dataclasses import replace
+        scenario = replace(scenario, guard=scenario.guard or args.guard,
+                           guard_implied=scenario.guard_implied and not args.guard,
+                           start_delay=parse_start_delays(args.start_delay, scenario.start_delay))
     setup = make_setup(scenario, args.mode, gains_path=args.gains,
                        disturbance_variance=args.variance)
     if args.full_drone:

@@ -120,8 +120,10 @@ def circulation(ux, uy, cx, cy, goal_x, goal_y, other_x, other_y, limit, band):
     point R is to go to (goal_x, goal_y), given the other robot's centre (other_x,
     other_y); see the module docstring, item 2.
 
-    Acts only when the way to the goal is blocked (:func:`way_blocked`), u approaches the
-    other centre and the centres are closer than limit + band. With n the unit vector
+    Acts only when the way to the goal is blocked (:func:`way_blocked`), the goal itself
+    lies beyond the limit of the other centre (else no way round reaches it, and going
+    round it would only chatter: the guard holds the robot), u approaches the other
+    centre and the centres are closer than limit + band. With n the unit vector
     towards the other centre, t the tangent on the side of the goal (right of n when the
     goal lies on the line: the tie-break) and w = clip((limit + band - d) / band, 0, 1),
     u' = (1 - w) u + w |u| t: the approach fades into a turn about the other robot, of
@@ -143,6 +145,10 @@ def circulation(ux, uy, cx, cy, goal_x, goal_y, other_x, other_y, limit, band):
         return ux, uy
     if not way_blocked(cx, cy, goal_x, goal_y, other_x, other_y, limit):
         return ux, uy
+    gx = goal_x - other_x
+    gy = goal_y - other_y
+    if gx * gx + gy * gy < limit * limit:
+        return ux, uy     # the goal itself is within the limit: nothing to go round to
     tx = ny            # right of n
     ty = -nx
     if nx * (goal_y - cy) - ny * (goal_x - cx) > 0.0:
@@ -155,39 +161,52 @@ def circulation(ux, uy, cx, cy, goal_x, goal_y, other_x, other_y, limit, band):
 @elementwise
 def _recovery_speed(x, y, theta, others_x, others_y, others_vx, others_vy, others_heading,
                     others_speed, others_limit, others_share, v_max, rate):
-    """The v in [-v_max, v_max] that best keeps the bare rows of the guard (projection 0:
-    a_v v >= b, no omega) when none can be kept: the maximum of min_k (a_k v - b_k), a
-    concave piecewise-linear function, at an end of the interval or at a crossing of two
-    rows (ties: the smaller |v|)."""
+    """The v for a robot whose guard found no command (projection 0: every row reads
+    a_k v >= b_k, omega free). First the rows that v = 0 keeps (b_k <= 0: a cone or a robot
+    the robot is clear of) stay kept: v is held to the interval [lo, hi] (it holds 0) that
+    keeps them all. Inside it, v maximises the least slack of the others, each row
+    normalised by 2 |D_k| (m/s: the rate at which that distance opens beyond what the
+    barrier asks), at an end of the interval, at 0 or at a crossing of two rows (ties: the
+    smaller |v|)."""
     n = others_x.shape[0]
     av = np.zeros(n)
     b = np.zeros(n)
+    lo = -v_max
+    hi = v_max
     for k in range(n):
         row_v, _, row_b, h = guard.barrier_row(x, y, theta, others_x[k], others_y[k],
                                                others_vx[k], others_vy[k], others_heading[k],
                                                others_speed[k], others_limit[k], 0.0, rate)
-        av[k] = row_v
-        b[k] = max(row_b, -others_share[k] * rate * h)
+        row_b = max(row_b, -others_share[k] * rate * h)
+        scale = 2.0 * math.sqrt(max(h + others_limit[k] * others_limit[k], 1e-12))
+        av[k] = row_v / scale
+        b[k] = row_b / scale
+        if b[k] <= 0.0:       # kept at v = 0: keep it
+            if av[k] > 0.0:
+                lo = max(lo, b[k] / av[k])
+            elif av[k] < 0.0:
+                hi = min(hi, b[k] / av[k])
     best_v = 0.0
     best_f = -math.inf
     for c in range(n * n + 3):
         if c == 0:
             v = 0.0
         elif c == 1:
-            v = -v_max
+            v = lo
         elif c == 2:
-            v = v_max
+            v = hi
         else:
             i = (c - 3) // n
             j = (c - 3) % n
             if j <= i or av[i] == av[j]:
                 continue
             v = (b[i] - b[j]) / (av[i] - av[j])
-            if not -v_max <= v <= v_max:
+            if not lo <= v <= hi:
                 continue
         f = math.inf
         for k in range(n):
-            f = min(f, av[k] * v - b[k])
+            if b[k] > 0.0:
+                f = min(f, av[k] * v - b[k])
         if f > best_f + 1e-12 or (abs(f - best_f) <= 1e-12 and abs(v) < abs(best_v)):
             best_f = f
             best_v = v
@@ -205,10 +224,11 @@ def safe_guard_command(x, y, theta, v_nom, omega_nom, others_x, others_y, others
     died had coasted into the other): no v can open the distance as fast as the barrier
     asks, and a heading square to the other body opens none. This one keeps turning (the
     nominal omega, or -omega_max, to the right, when that is nil), which moves no centre
-    with the barrier on the centres (``projection`` 0), and takes the v that comes
-    closest to every row (:func:`_recovery_speed`): the fastest way out along its
-    heading, or none when the heading is square. Arguments and returns as
-    shared_guard_command's; ``feasible`` stays False while no row can be kept."""
+    with the barrier on the centres (``projection`` 0), and takes the v of
+    :func:`_recovery_speed`: every row that stopping would keep stays kept (no cone or
+    robot it is clear of is given up), and within that, the fastest way out of the others
+    along its heading, or none when the heading is square. Arguments and returns as
+    shared_guard_command's; ``feasible`` stays False while no command keeps every row."""
     v, w, active, ok = guard.shared_guard_command(
         x, y, theta, v_nom, omega_nom, others_x, others_y, others_vx, others_vy,
         others_heading, others_speed, others_limit, others_margin, others_share, v_max,
@@ -222,3 +242,21 @@ def safe_guard_command(x, y, theta, v_nom, omega_nom, others_x, others_y, others
                         others_heading, others_speed, others_limit, others_share, v_max,
                         min(gain, 1.0 / dt))
     return v, w, True, False
+
+
+@elementwise
+def guarded_command(safe, x, y, theta, v_nom, omega_nom, others_x, others_y, others_vx,
+                    others_vy, others_heading, others_speed, others_limit, others_margin,
+                    others_share, v_max, omega_max, dt, gain, projection, omega_weight):
+    """The guard of either mode: :func:`safe_guard_command` when ``safe``, else the
+    paper's :func:`airground_formation.core.guard.guard_command` (``others_share`` unused:
+    every share 1). The offline kernel and the controller nodes call it."""
+    if safe:
+        return safe_guard_command(x, y, theta, v_nom, omega_nom, others_x, others_y,
+                                  others_vx, others_vy, others_heading, others_speed,
+                                  others_limit, others_margin, others_share, v_max, omega_max,
+                                  dt, gain, projection, omega_weight)
+    return guard.guard_command(x, y, theta, v_nom, omega_nom, others_x, others_y, others_vx,
+                               others_vy, others_heading, others_speed, others_limit,
+                               others_margin, v_max, omega_max, dt, gain, projection,
+                               omega_weight)

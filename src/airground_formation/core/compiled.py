@@ -22,16 +22,17 @@ their source files, so a second process loads the compiled kernel from the cache
 numba checks a cached function against its own source file only, not its callees': a
 kernel cached before an edit of ``control.py`` would still run the old law. So before
 the first compilation of a process, :func:`jit` compares a fingerprint of the package's
-Python files (path, size, modification time of each: all of them, whatever this process
-imported) with the one stored beside the cache, and drops the package's cached code when
-they differ (:func:`drop_stale_cache`).
+Python files (the path and contents of each: all of them, whatever this process imported)
+with the one stored beside the cache, and drops the package's cached code when they differ
+(:func:`drop_stale_cache`). (A file edited between a process's import and its first
+compilation still gets code compiled from what it imported, under the new stamp; the next
+edit drops it.)
 """
 
 import glob
 import hashlib
 import importlib.util
 import os
-import sys
 import threading
 import types
 
@@ -153,14 +154,13 @@ def _sources():
 
 
 def _cache_dirs(sources):
-    """The folders where numba keeps the cached code of these source files."""
+    """The folders where numba keeps the cached code of these source files: the
+    ``__pycache__`` beside each, and with ``NUMBA_CACHE_DIR`` every folder below it (numba
+    names its folders there after the source folder and a hash of its path)."""
+    dirs = {os.path.join(os.path.dirname(path), "__pycache__") for path in sources}
     root = os.environ.get("NUMBA_CACHE_DIR")
-    dirs = set()
-    for path in sources:
-        folder = os.path.dirname(path)
-        dirs.add(os.path.join(folder, "__pycache__"))
-        if root:   # numba mirrors the source's absolute path below NUMBA_CACHE_DIR
-            dirs.add(os.path.join(root, os.path.splitdrive(folder)[1].lstrip(os.sep)))
+    if root:
+        dirs.update(folder for folder, _, _ in os.walk(root))
     return sorted(dirs)
 
 
@@ -171,10 +171,11 @@ def drop_stale_cache() -> bool:
     digest = hashlib.sha256()
     for path in sources:
         try:
-            st = os.stat(path)
+            with open(path, "rb") as fh:   # contents, not times: a touch or a checkout
+                content = fh.read()         # of the same code keeps the cache
         except OSError:
             continue
-        digest.update("{}\0{}\0{}\n".format(path, st.st_size, st.st_mtime_ns).encode())
+        digest.update(path.encode() + b"\0" + hashlib.sha256(content).digest())
     fingerprint = digest.hexdigest()
     dirs = _cache_dirs(sources)
     stamp_dir = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(

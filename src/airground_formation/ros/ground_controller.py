@@ -46,10 +46,11 @@ class GroundAgent(ControllerAgent):
     def publish(self, command, ok, _status, now):
         core, role = self.core, self.core.role
         if not ok:
-            rospy.logwarn_throttle(2.0, "%s: input pose stale, stopping", role)
+            rospy.logwarn_throttle(2.0, "%s: input pose stale (or, with the guard, the other "
+                                   "robot not seen yet), stopping", role)
         elif core.guard is not None and not core.guard_feasible:
             rospy.logwarn_throttle(1.0, "%s: guard: no safe command, %s", role,
-                                   "centre held, turning" if core.guard.avoidance == "safe"
+                                   "backing out or turning" if core.guard.avoidance == "safe"
                                    else "stopping")
         elif core.guard is not None and core.guard_active:
             rospy.loginfo_throttle(2.0, "%s: guard changed the command", role)

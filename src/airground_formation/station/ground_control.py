@@ -153,9 +153,8 @@ class GroundControllerCore:
         else:
             r1x, r1y = models.point_ahead(ref.x, ref.y, ref.yaw, r)
             zx, zy = control.g2_errors(rx, ry, r1x, r1y, self.target)
-        other = self.other.last
-        # no other robot seen yet: nothing to go round (inputs_ready waits for it)
-        ox, oy = (other.x, other.y) if other is not None else (math.inf, math.inf)
+        other = self.other.last   # seen: step() waits for its first pose
+        ox, oy = other.x, other.y
         limit = 2.0 * self.guard.d_safe + self.guard.clearance
         v, w, _, _ = control.safe_ground_command(
             me.yaw, me.x, me.y, rx, ry, zx, zy, self.k, obs_x, obs_y, ox, oy, self.limits,
@@ -200,9 +199,8 @@ class GroundControllerCore:
         share = np.ones(arr.shape[0])
         if safe and other is not None:
             share[0] = avoidance.RECIPROCAL_SHARE
-        command = avoidance.safe_guard_command if safe else guard.shared_guard_command
-        gv, gw, active, feasible = command(
-            me.x, me.y, me.yaw, v, w, col[0], col[1], col[2], col[3], col[4], col[5],
+        gv, gw, active, feasible = avoidance.guarded_command(
+            safe, me.x, me.y, me.yaw, v, w, col[0], col[1], col[2], col[3], col[4], col[5],
             np.ascontiguousarray(limit, dtype=float), np.ascontiguousarray(margin, dtype=float),
             share, self.limits.v_max, self.limits.omega_max, self.dt, g.gain, 0.0,
             self.limits.r ** 2)

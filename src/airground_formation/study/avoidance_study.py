@@ -23,8 +23,14 @@ CONFIGURATIONS = (("paper", "paper", False), ("paper + guard", "paper", True),
 #: A deadlock: the guard found no safe command for at least this long (s).
 DEADLOCK_S = 2.0
 
-#: Bins of the spacing |Delta_12| (m) for the per-spacing shares.
+#: Bins of the spacing |Delta_12| (m) for the per-spacing shares (one more, to the largest
+#: spacing drawn, when the study goes beyond 1.5 m).
 SPACING_BINS = (0.65, 0.75, 1.0, 1.5)
+
+
+def spacing_bins(delta_max: float) -> Tuple[float, ...]:
+    """The bin edges for a study whose spacings go up to ``delta_max``."""
+    return SPACING_BINS + ((delta_max,) if delta_max > SPACING_BINS[-1] else ())
 
 
 @dataclass(frozen=True)
@@ -40,7 +46,8 @@ class AvoidanceStudy:
     max_delay: float = 2.0
 
 
-def summarize(runs: Dict[str, np.ndarray], spacing: np.ndarray) -> Dict[str, object]:
+def summarize(runs: Dict[str, np.ndarray], spacing: np.ndarray,
+              edges: Sequence[float] = SPACING_BINS) -> Dict[str, object]:
     """One configuration's row: reached, t-bar quantiles, collisions, deadlocks, least
     distance, and the share reached per spacing bin."""
     n = int(runs["t_bar"].shape[0])
@@ -48,8 +55,8 @@ def summarize(runs: Dict[str, np.ndarray], spacing: np.ndarray) -> Dict[str, obj
     t = runs["t_bar"][reached]
     quant = {q: (float(np.percentile(t, q)) if t.size else None) for q in (50, 90, 99)}
     bins = []
-    for lo, hi in zip(SPACING_BINS[:-1], SPACING_BINS[1:]):
-        inside = (spacing >= lo) & (spacing < hi if hi < SPACING_BINS[-1] else spacing <= hi)
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        inside = (spacing >= lo) & (spacing < hi if hi < edges[-1] else spacing <= hi)
         bins.append({"from": lo, "to": hi, "cases": int(inside.sum()),
                      "reached": int((reached & inside).sum())})
     return {
@@ -96,7 +103,7 @@ def avoidance_monte_carlo(study: AvoidanceStudy = AvoidanceStudy(), processes: i
             prog = progress_factory("{} {}".format(label, name)) if progress_factory else None
             runs = run_configuration(states, targets, delays, seeds, mode, var, guard,
                                      processes=processes, progress=prog, avoidance=avoidance)
-            row = summarize(runs, spacing)
+            row = summarize(runs, spacing, spacing_bins(study.delta_max))
             row["wall_s"] = time.perf_counter() - t0
             rows[name], raw[name] = row, runs
         for name in ("paper", "paper + guard"):

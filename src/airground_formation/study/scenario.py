@@ -87,6 +87,7 @@ class Scenario:
     drone_bias: Tuple[float, float] = (0.0, 0.0)   # rad: roll phi, pitch theta
     drone_wind: Tuple[float, float] = (0.0, 0.0)   # m/s^2, world frame {I}
     avoidance: str = "paper"                       # paper or safe (core/avoidance.py)
+    guard_implied: bool = False                    # guard on only because avoidance is safe
 
 
 def parse_drone_disturbance(value: Any, key: str, source: Optional[str] = None
@@ -171,6 +172,7 @@ def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Sce
     if avoidance not in AVOIDANCE_MODES:
         raise ConfigError("avoidance", "must be one of {}, got {!r}".format(
             ", ".join(AVOIDANCE_MODES), avoidance), source)
+    guard_implied = avoidance == "safe" and data.get("guard") is None
     guard = data.get("guard", avoidance == "safe")
     if not isinstance(guard, bool):
         raise ConfigError("guard", "must be true or false, got {!r}".format(guard), source)
@@ -190,16 +192,22 @@ def parse_scenario(data: Mapping[str, Any], source: Optional[str] = None) -> Sce
                     description=description, source=source, jammer_start=jammer_start,
                     obstacle_radius=obstacle_radius, jammer_path=jammer_path,
                     start_delay=start_delay, guard=guard, drone_bias=drone_bias,
-                    drone_wind=drone_wind, avoidance=avoidance)
+                    drone_wind=drone_wind, avoidance=avoidance, guard_implied=guard_implied)
 
 
 def with_avoidance(scenario: Scenario, avoidance: str) -> Scenario:
     """The scenario in another avoidance mode (``simulate --avoidance``, the launch files'
-    ``avoidance:=``): ``safe`` turns the guard on with it."""
+    ``avoidance:=``): ``safe`` turns the guard on with it; ``paper`` leaves it on only when
+    it was asked for (a ``guard`` key, ``--guard``), not when ``safe`` implied it."""
     if avoidance not in AVOIDANCE_MODES:
         raise ConfigError("avoidance", "must be one of {}, got {!r}".format(
             ", ".join(AVOIDANCE_MODES), avoidance), scenario.source)
-    return replace(scenario, avoidance=avoidance, guard=scenario.guard or avoidance == "safe")
+    if avoidance == "safe":
+        return replace(scenario, avoidance=avoidance, guard=True,
+                       guard_implied=scenario.guard_implied or not scenario.guard)
+    # back to paper: the guard only where it was asked for, not where safe implied it
+    return replace(scenario, avoidance=avoidance, guard_implied=False,
+                   guard=scenario.guard and not scenario.guard_implied)
 
 
 def resolve_scenario_path(name_or_file: str) -> str:

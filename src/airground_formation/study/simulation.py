@@ -294,36 +294,22 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
                     others_x[0], others_y[0] = x2, y2
                     others_vx[0], others_vy[0] = (x2 - px2) / dt, (y2 - py2) / dt
                     others_heading[0] = th2
-                    if safe_avoidance:
-                        v1, w1, act, ok = avoidance.safe_guard_command(
-                            x1, y1, th1, v1, w1, others_x, others_y, others_vx,
-                            others_vy, others_heading, speed_1, others_limit, margins_1,
-                            share, limits.v_max, limits.omega_max, dt, guard_params[0],
-                            guard_params[1], guard_params[2])
-                    else:
-                        v1, w1, act, ok = guard.guard_command(
-                            x1, y1, th1, v1, w1, others_x, others_y, others_vx,
-                            others_vy, others_heading, speed_1, others_limit, margins_1,
-                            limits.v_max, limits.omega_max, dt, guard_params[0],
-                            guard_params[1], guard_params[2])
+                    v1, w1, act, ok = avoidance.guarded_command(
+                        safe_avoidance, x1, y1, th1, v1, w1, others_x, others_y,
+                        others_vx, others_vy, others_heading, speed_1, others_limit,
+                        margins_1, share, limits.v_max, limits.omega_max, dt, guard_params[0],
+                        guard_params[1], guard_params[2])
                     changed = changed or act
                     stuck = stuck or not ok
                 if started_2:
                     others_x[0], others_y[0] = x1, y1
                     others_vx[0], others_vy[0] = (x1 - px1) / dt, (y1 - py1) / dt
                     others_heading[0] = th1
-                    if safe_avoidance:
-                        v2, w2, act, ok = avoidance.safe_guard_command(
-                            x2, y2, th2, v2, w2, others_x, others_y, others_vx,
-                            others_vy, others_heading, speed_2, others_limit, margins_2,
-                            share, limits.v_max, limits.omega_max, dt, guard_params[0],
-                            guard_params[1], guard_params[2])
-                    else:
-                        v2, w2, act, ok = guard.guard_command(
-                            x2, y2, th2, v2, w2, others_x, others_y, others_vx,
-                            others_vy, others_heading, speed_2, others_limit, margins_2,
-                            limits.v_max, limits.omega_max, dt, guard_params[0],
-                            guard_params[1], guard_params[2])
+                    v2, w2, act, ok = avoidance.guarded_command(
+                        safe_avoidance, x2, y2, th2, v2, w2, others_x, others_y,
+                        others_vx, others_vy, others_heading, speed_2, others_limit,
+                        margins_2, share, limits.v_max, limits.omega_max, dt, guard_params[0],
+                        guard_params[1], guard_params[2])
                     changed = changed or act
                     stuck = stuck or not ok
                 if changed:
@@ -450,6 +436,10 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
         return arr
     all_x0 = per_run(initial_states, initial_state(sc), 10, "initial_states")
     all_targets = per_run(targets, tuple(sc.target), 6, "targets")
+    if sc.avoidance == "safe":   # the scenario's own target is checked by make_setup
+        for row in all_targets:
+            avoidance.check_formation(avoidance.formation_pairs(row[4:6]),
+                                      setup.params.d_safe, setup.limits.r, sc.source)
     all_delays = delay_steps(per_run(start_delays, sc.start_delay, 3, "start_delays"), dt)
     obs_x, obs_y = control.obstacle_arrays(sc.obstacles)
     feedback = control.drone_feedback_matrix(setup.gains)
