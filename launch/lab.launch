@@ -31,7 +31,7 @@
   <arg name="hold_time" default="0" doc="end the launch once the formation held this long (s); 0: never"/>
   <arg name="duration" default="0" doc="end the launch after this many seconds of formation data; 0: never"/>
   <arg name="guard" default="true" doc="the collision guard on the robots' commands (beyond the paper; docs/safety.md)"/>
-  <arg name="avoidance" default="" doc="between the ground robots: paper (the APF (26)-(28); G2 yields to G1 in the guard) or safe (no repulsion between the robots, a circulation, the reciprocal guard: every feasible shape forms; needs guard:=true; live, not yet safe under the loop delay: docs/safety.md); empty: the scenario's avoidance key (paper when it has none)"/>
+  <arg name="avoidance" default="" doc="between the ground robots: paper (the APF (26)-(28); G2 yields to G1 in the guard) or safe (no repulsion between the robots, a circulation, the reciprocal guard: every feasible shape forms; needs guard:=true; docs/safety.md); empty: the scenario's avoidance key (paper when it has none)"/>
   <arg name="auto_start" default="false" doc="false: the operator starts with 'rosservice call /formation/start' once every agent is ready; true: start as soon as they are"/>
   <arg name="stop_drone" default="hover" doc="what the drone does on /formation/stop: hover or land"/>
   <arg name="key_file" default="" doc="path of the fleet's key file (keygen --out FILE; mode 0600), the one the robots' --key-file reads: the bridge signs every command frame; empty: the bridge refuses to start unless insecure:=true. A path, never the key"/>

@@ -37,7 +37,7 @@
   <arg name="jammer_script" default="false" doc="drive the jammer along the scenario's jammer.path (needs jammer:=true)"/>
   <arg name="update_frequency" default="120" doc="relay: publish each body at most this often (Hz of sim time)"/>
   <arg name="guard" default="true" doc="the collision guard on the robots' commands (beyond the paper; docs/safety.md)"/>
-  <arg name="avoidance" default="" doc="between the ground robots: paper (the APF (26)-(28); G2 yields to G1 in the guard) or safe (no repulsion between the robots, a circulation, the reciprocal guard: every feasible shape forms; needs guard:=true; live, not yet safe under the loop delay: docs/safety.md); empty: the scenario's avoidance key (paper when it has none)"/>
+  <arg name="avoidance" default="" doc="between the ground robots: paper (the APF (26)-(28); G2 yields to G1 in the guard) or safe (no repulsion between the robots, a circulation, the reciprocal guard: every feasible shape forms; needs guard:=true; docs/safety.md); empty: the scenario's avoidance key (paper when it has none)"/>
   <arg name="auto_start" default="true" doc="start as soon as every agent is ready; false: wait for 'rosservice call /formation/start'"/>
   <arg name="start_barrier" default="true" doc="false: controllers command at once, without waiting for the start (tests only)"/>
   <arg name="stop_drone" default="hover" doc="what the drone does on /formation/stop: hover or land"/>

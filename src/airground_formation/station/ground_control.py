@@ -23,6 +23,14 @@ from airground_formation.synthesis.gains import ControllerGains
 LIVE_CLEARANCE = guard.CLEARANCE + 2 * 0.5 * 0.02
 
 
+#: The margin (m) both robots keep beyond the G1-G2 limit when they can, in the safe mode
+#: live (the guard falls back to the bare limit when it cannot): each acts on poses a
+#: loop's delay old and may overrun its half of the pair's barrier by about v_max times that
+#: delay (seen: 0.254 m in avoid_cones without it). G2 alone keeps the same margin in the
+#: paper mode (guard.PRIORITY_MARGIN).
+SAFE_LIVE_MARGIN = guard.PRIORITY_MARGIN
+
+
 class GuardSettings:
     """The collision guard of a controller node (:mod:`airground_formation.core.guard`):
     the safety radius, the radii of the static cones and of a dynamic obstacle (the
@@ -155,7 +163,9 @@ class GroundControllerCore:
             zx, zy = control.g2_errors(rx, ry, r1x, r1y, self.target)
         other = self.other.last   # seen: step() waits for its first pose
         ox, oy = other.x, other.y
-        limit = 2.0 * self.guard.d_safe + self.guard.clearance
+        # the circulation turns at the distance the guard keeps when it can: the limit and
+        # the live margin (below)
+        limit = 2.0 * self.guard.d_safe + self.guard.clearance + SAFE_LIVE_MARGIN
         v, w, _, _ = control.safe_ground_command(
             me.yaw, me.x, me.y, rx, ry, zx, zy, self.k, obs_x, obs_y, ox, oy, self.limits,
             self.dt, self.apf_enabled, 0.0, 0.0, limit, avoidance.CIRCULATION_BAND)
@@ -190,7 +200,7 @@ class GroundControllerCore:
             lim = np.concatenate([lim[:1 + n_static], np.full(dyn.shape[0], lim[-1])])
             mar = np.concatenate([mar[:1 + n_static], np.zeros(dyn.shape[0])])
             if safe:
-                mar[0] = 0.0
+                mar[0] = SAFE_LIVE_MARGIN
             if other is None:
                 lim, mar = lim[1:], mar[1:]
             limit, margin = lim, mar
