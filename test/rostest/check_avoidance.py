@@ -9,6 +9,7 @@ import sys
 import threading
 import time
 import unittest
+from dataclasses import replace
 
 import rospy
 import rostest
@@ -46,8 +47,11 @@ class AvoidanceTest(unittest.TestCase):
         rospy.Subscriber("/formation/obstacle_distances", ObstacleDistances, on_distances,
                          queue_size=50)
         # the offline study after the subscriptions: a slow start of it (numba's compile on
-        # a busy machine) must not cost the recording the run's beginning
-        offline = simulate(make_setup(scenario, "ideal"))[0]
+        # a busy machine) must not cost the recording the run's beginning. The robots'
+        # commands one sample late, as live (each acts on a pose a loop old): where the
+        # robots meet (the cones scenario) t-bar moves with it (23.1 s at once, 33.3 s one
+        # sample late, 25-33 s live)
+        offline = simulate(replace(make_setup(scenario, "ideal"), command_delay=(0, 1, 1)))[0]
         deadline = time.monotonic() + float(rospy.get_param("~wall_timeout", 150.0))
         while time.monotonic() < deadline and not rospy.is_shutdown():
             with lock:

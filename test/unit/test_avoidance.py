@@ -83,30 +83,104 @@ def test_the_scenario_key():
 
 LIMIT = 0.285
 BAND = avoidance.CIRCULATION_BAND
+NONE = (np.zeros(0), np.zeros(0), np.zeros(0))   # no obstacles beside the other robot
+
+
+def _circ(*args, obstacles=NONE):
+    return avoidance.circulation(*args, *obstacles)
 
 
 def test_the_circulation_leaves_a_free_way_alone():
     # the other robot is beside the way, not on it
-    assert avoidance.circulation(1.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.5, 0.5, LIMIT, BAND) == (1.0, 0.0)
+    assert _circ(1.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.5, 0.5, LIMIT, BAND) == (1.0, 0.0)
     # moving away from the other robot
-    assert avoidance.circulation(-1.0, 0.0, 0.0, 0.0, -2.0, 0.0, 0.3, 0.0, LIMIT, BAND) == \
+    assert _circ(-1.0, 0.0, 0.0, 0.0, -2.0, 0.0, 0.3, 0.0, LIMIT, BAND) == \
         (-1.0, 0.0)
     # beyond the band
-    assert avoidance.circulation(1.0, 0.0, 0.0, 0.0, 3.0, 0.0, LIMIT + BAND + 0.01, 0.0, LIMIT,
+    assert _circ(1.0, 0.0, 0.0, 0.0, 3.0, 0.0, LIMIT + BAND + 0.01, 0.0, LIMIT,
                                  BAND) == (1.0, 0.0)
 
 
 def test_at_the_limit_a_blocked_approach_becomes_a_turn_of_the_same_speed():
     # head on, the goal straight behind the other robot: the tie-break turns right (-y)
-    ux, uy = avoidance.circulation(0.4, 0.0, 0.0, 0.0, 2.0, 0.0, LIMIT, 0.0, LIMIT, BAND)
+    ux, uy = _circ(0.4, 0.0, 0.0, 0.0, 2.0, 0.0, LIMIT, 0.0, LIMIT, BAND)
     assert ux == pytest.approx(0.0, abs=1e-12) and uy == pytest.approx(-0.4)
     # the goal a little to the left of the line: turn left
-    ux, uy = avoidance.circulation(0.4, 0.0, 0.0, 0.0, 2.0, 0.05, LIMIT, 0.0, LIMIT, BAND)
+    ux, uy = _circ(0.4, 0.0, 0.0, 0.0, 2.0, 0.05, LIMIT, 0.0, LIMIT, BAND)
     assert uy == pytest.approx(0.4)
     # half way into the band: half of the approach kept, the speed kept
     d = LIMIT + BAND / 2
-    ux, uy = avoidance.circulation(0.4, 0.0, 0.0, 0.0, 2.0, 0.0, d, 0.0, LIMIT, BAND)
+    ux, uy = _circ(0.4, 0.0, 0.0, 0.0, 2.0, 0.0, d, 0.0, LIMIT, BAND)
     assert ux == pytest.approx(0.2) and uy == pytest.approx(-0.2)
+
+
+def test_the_circulation_is_continuous_where_u_turns_square_to_the_other_robot():
+    # the other robot 0.4 m ahead (+x), in the way to the goal; u swings about the normal
+    # (+-y) by a hair: the old rule (all of u turned once it approached) jumped by |u|
+    before = _circ(-1e-6, 1.0, 0.0, 0.0, 2.0, 0.0, 0.4, 0.0, LIMIT, BAND)
+    after = _circ(1e-6, 1.0, 0.0, 0.0, 2.0, 0.0, 0.4, 0.0, LIMIT, BAND)
+    assert math.hypot(after[0] - before[0], after[1] - before[1]) < 1e-5
+    # and a u that mostly approaches is still mostly turned
+    ux, uy = _circ(1.0, 0.1, 0.0, 0.0, 2.0, 0.0, LIMIT, 0.0, LIMIT, BAND)
+    assert abs(ux) < 1e-9 and uy == pytest.approx(0.1 - 1.0)
+
+
+def test_a_cone_beside_the_other_robot_sends_the_turn_round_the_open_side():
+    # head on, the tie turns right (-y); a cone just right of the other robot closes that
+    # side (0.2 m from its centre, less than the room of the two limits): turn left
+    cone = (np.array([LIMIT - 0.02]), np.array([-0.2]), np.array([LIMIT + 0.255]))
+    ux, uy = _circ(0.4, 0.0, 0.0, 0.0, 2.0, 0.0, LIMIT, 0.0, LIMIT, BAND, obstacles=cone)
+    assert uy == pytest.approx(0.4)
+    # the goal's side (left) closed instead: the turn stays right, away from the cone
+    mirrored = (cone[0], -cone[1], cone[2])
+    ux, uy = _circ(0.4, 0.0, 0.0, 0.0, 2.0, 0.01, LIMIT, 0.0, LIMIT, BAND, obstacles=mirrored)
+    assert uy == pytest.approx(-0.4)
+    # both sides closed: the goal's side, the guard holds the rest
+    both = (np.repeat(cone[0], 2), np.array([-0.2, 0.2]), np.repeat(cone[2], 2))
+    ux, uy = _circ(0.4, 0.0, 0.0, 0.0, 2.0, 0.01, LIMIT, 0.0, LIMIT, BAND, obstacles=both)
+    assert uy == pytest.approx(0.4)
+    # a cone far from the other robot, or behind this one, closes nothing
+    for far in ((np.array([LIMIT]), np.array([-1.0]), cone[2]),
+                (np.array([-0.3]), np.array([-0.2]), np.array([1.0]))):
+        ux, uy = _circ(0.4, 0.0, 0.0, 0.0, 2.0, 0.0, LIMIT, 0.0, LIMIT, BAND, obstacles=far)
+        assert uy == pytest.approx(-0.4)
+
+
+#: Poses (drone (x, y); G1, G2 (x, y, yaw)) every 40 ms of a live run of the cones scenario
+#: in the safe mode (CI, stop 33) in which both robots stood 145 s, each between the other
+#: and the cone at (0, -0.6): G1's command flipped between v = +0.25 and -0.5 m/s from one
+#: pose to the next (its u swung about the normal to G2 and the circulation switched on and
+#: off), and its turn went right, into the gap that cone closed.
+STALLED = [((0.0001, 1.0005), (0.1376, -1.1549, 1.7743), (-0.1163, -0.8267, -0.1186)),
+           ((0.0005, 1.0005), (0.1416, -1.172, 1.7887), (-0.1172, -0.8267, -0.1096)),
+           ((-0.0, 1.0006), (0.1389, -1.1613, 1.8074), (-0.1162, -0.8267, -0.1305)),
+           ((0.0003, 1.0004), (0.1382, -1.1575, 1.7922), (-0.1173, -0.8265, -0.0994)),
+           ((0.0002, 1.0002), (0.136, -1.1485, 1.7713), (-0.1173, -0.8264, -0.0811)),
+           ((0.0002, 1.0005), (0.1399, -1.1651, 1.7836), (-0.117, -0.8264, -0.0671)),
+           ((-0.0001, 1.0003), (0.1375, -1.1554, 1.7633), (-0.1166, -0.8267, -0.0886)),
+           ((0.0002, 1.0), (0.1419, -1.1752, 1.7843), (-0.1172, -0.8265, -0.0687))]
+
+
+def test_the_live_stall_between_two_robots_and_a_cone_gives_one_steady_command():
+    from airground_formation.synthesis.gains import load_controller_gains
+    sc = load_scenario("cones")
+    gains = load_controller_gains(sc.gains_path)
+    limits = GroundLimits(r=gains.model.r, d_rep=5.0 * gains.model.r)
+    commands = []
+    for drone, g1, g2 in STALLED:
+        core = GroundControllerCore("g1", gains, sc.target, limits, PoseLimits(),
+                                    guard_settings=GuardSettings(cone_radius=sc.obstacle_radius,
+                                                                 avoidance_mode="safe"))
+        core.set_obstacles(sc.obstacles, 0.0, static=True)
+        for track, (x, y, yaw) in ((core.own, g1), (core.reference, drone + (0.0,)),
+                                   (core.other, g2)):
+            track.update(0.0, x, y, 0.0, *_quaternion(yaw))
+        v, w, ok = core.step(0.0)
+        assert ok
+        commands.append((v, w))
+    # one command, whatever the pose's jitter: backing out, turning left, away from the
+    # cone and from G2 (G2's left of G1's way to its goal, the cone right of it)
+    assert all(v < -0.4 and w > 0.4 for v, w in commands), commands
 
 
 def _run(scenario, avoidance_mode, guard=True):
@@ -301,7 +375,7 @@ def test_the_recovery_never_gives_up_a_cone_it_is_clear_of():
 
 def test_the_circulation_does_not_go_round_to_a_goal_within_the_limit():
     # the goal lies 0.25 m from the other centre (limit 0.285): nothing to go round to
-    assert avoidance.circulation(0.4, 0.0, -1.0, 0.0, 0.25, 0.0, 0.0, 0.0, LIMIT, BAND) == \
+    assert _circ(0.4, 0.0, -1.0, 0.0, 0.25, 0.0, 0.0, 0.0, LIMIT, BAND) == \
         (0.4, 0.0)
 
 

@@ -11,13 +11,14 @@ robots only (the cones and the jammer keep the paper's APF and the guard's rows)
 1. **No repulsion between the robots.** Each robot's virtual input is the paper's law
    (24) with the APF (27)-(28) of the obstacles alone (G1's correction (28) for both), so
    nothing pushes a robot away from its own desired place next to its neighbour.
-2. **A circulation** (:func:`circulation`) that only turns the input, never lengthens
-   it, and only while the straight way to the robot's own goal is blocked by the other
-   robot: the share of u that approaches the other's centre is turned into the tangent
-   on the side of the goal (to the right on a tie, RVO2's symmetry breaking: two robots
-   that meet head on both turn right and pass). Where the way is free, at the formation
-   and near it in particular, nothing acts between the robots but the guard, and u' = 0
-   only where u = 0.
+2. **A circulation** (:func:`circulation`) of the virtual input u (the law (24) and the
+   obstacles' APF), only while the straight way to the robot's own goal is blocked by
+   the other robot: the share of u that approaches the other's centre is turned into
+   the tangent on the side of the goal (to the right on a tie, RVO2's symmetry breaking:
+   two robots that meet head on both turn right and pass), or on the other side where a
+   cone beside the other robot closes the goal's. It is continuous in u, so a u that swings about the normal does not chatter.
+   Where the way is free, at the formation and near it in particular, nothing acts
+   between the robots but the guard.
 3. **The guard in reciprocal form** (:func:`airground_formation.core.guard.shared_guard_command`
    with the other robot's share :data:`RECIPROCAL_SHARE`): each robot keeps its own half
    of the pair's barrier, 2 D^T (dc_i/dt) >= -gamma h / 2 while the other robot approaches
@@ -115,21 +116,47 @@ def way_blocked(cx, cy, goal_x, goal_y, other_x, other_y, limit):
 
 
 @elementwise
-def circulation(ux, uy, cx, cy, goal_x, goal_y, other_x, other_y, limit, band):
-    """u' from the virtual input u (2) of the robot whose centre is (cx, cy) and whose
-    point R is to go to (goal_x, goal_y), given the other robot's centre (other_x,
-    other_y); see the module docstring, item 2.
+def side_closed(cx, cy, nx, ny, other_x, other_y, side, obstacles_x, obstacles_y,
+                obstacles_room):
+    """True when an obstacle closes the way round the other robot on ``side`` (+1: left of
+    n, the unit vector from this robot's centre (cx, cy) to the other's; -1: right): it lies
+    ahead of this centre (along n), on that side of the line through both centres, and
+    nearer the other robot's centre than its ``obstacles_room`` (the robots' limit plus the
+    obstacle's: no room to pass between the two)."""
+    for j in range(obstacles_x.shape[0]):
+        px = obstacles_x[j] - cx
+        py = obstacles_y[j] - cy
+        if px * nx + py * ny <= 0.0:
+            continue
+        if side * (nx * py - ny * px) <= 0.0:
+            continue
+        if math.hypot(obstacles_x[j] - other_x, obstacles_y[j] - other_y) < obstacles_room[j]:
+            return True
+    return False
+
+
+@elementwise
+def circulation(ux, uy, cx, cy, goal_x, goal_y, other_x, other_y, limit, band, obstacles_x,
+                obstacles_y, obstacles_room):
+    """u' from the virtual input u (the law (24) and the obstacles' APF (28)) of the robot
+    whose centre is (cx, cy) and whose point R is to go to (goal_x, goal_y), given the other
+    robot's centre (other_x, other_y); see the module docstring, item 2.
 
     Acts only when the way to the goal is blocked (:func:`way_blocked`), the goal itself
     lies beyond the limit of the other centre (else no way round reaches it, and going
     round it would only chatter: the guard holds the robot), u approaches the other
-    centre and the centres are closer than limit + band. With n the unit vector
-    towards the other centre, t the tangent on the side of the goal (right of n when the
-    goal lies on the line: the tie-break) and w = clip((limit + band - d) / band, 0, 1),
-    u' = (1 - w) u + w |u| t: the approach fades into a turn about the other robot, of
-    the same speed. The side is the goal's, not u's: a robot turning on the spot swings
-    its point R and with it u, not the goal, so the side does not chatter; and as the
-    robot goes round, the goal moves further to that side until the way is free.
+    centre and the centres are closer than limit + band. With n the unit vector towards
+    the other centre, a = u . n > 0 the approach, t the tangent on the side of the goal
+    (right of n when the goal lies on the line: the tie-break) and w = clip((limit + band -
+    d) / band, 0, 1), u' = u + w a (t - n): the approach fades into a turn about the other
+    robot, continuously in u (nothing changes as a goes to 0, so a robot whose u swings
+    about the normal does not chatter between two commands). The side is the goal's, not
+    u's: a robot turning on the spot swings its point R and with it u, not the goal; and
+    as the robot goes round, the goal moves further to that side until the way is free.
+    Where an obstacle closes the goal's side (:func:`side_closed`; ``obstacles_room``: per
+    obstacle, ``limit`` plus the obstacle's own limit) and not the other, the turn is to
+    the other side: a cone beside the other robot leaves no way round there, and turning
+    into it held both robots live, each between the other and a cone.
     """
     dx = other_x - cx
     dy = other_y - cy
@@ -141,7 +168,8 @@ def circulation(ux, uy, cx, cy, goal_x, goal_y, other_x, other_y, limit, band):
         return ux, uy
     nx = dx / d
     ny = dy / d
-    if ux * nx + uy * ny <= 0.0:
+    a = ux * nx + uy * ny
+    if a <= 0.0:
         return ux, uy
     if not way_blocked(cx, cy, goal_x, goal_y, other_x, other_y, limit):
         return ux, uy
@@ -149,13 +177,16 @@ def circulation(ux, uy, cx, cy, goal_x, goal_y, other_x, other_y, limit, band):
     gy = goal_y - other_y
     if gx * gx + gy * gy < limit * limit:
         return ux, uy     # the goal itself is within the limit: nothing to go round to
-    tx = ny            # right of n
-    ty = -nx
+    side = -1.0        # right of n: the tie-break
     if nx * (goal_y - cy) - ny * (goal_x - cx) > 0.0:
-        tx = -tx       # the goal lies left of the line: turn left
-        ty = -ty
-    speed = math.hypot(ux, uy)
-    return (1.0 - w) * ux + w * speed * tx, (1.0 - w) * uy + w * speed * ty
+        side = 1.0     # the goal lies left of the line: turn left
+    if side_closed(cx, cy, nx, ny, other_x, other_y, side, obstacles_x, obstacles_y,
+                   obstacles_room) and not side_closed(cx, cy, nx, ny, other_x, other_y, -side,
+                                                       obstacles_x, obstacles_y, obstacles_room):
+        side = -side
+    tx = -side * ny    # left of n is (-ny, nx)
+    ty = side * nx
+    return ux + w * a * (tx - nx), uy + w * a * (ty - ny)
 
 
 @elementwise

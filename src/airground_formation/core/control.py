@@ -174,21 +174,23 @@ def g2_command(theta2, r2x, r2y, r1x, r1y, target, k_2, obstacles_x, obstacles_y
 
 @elementwise
 def safe_ground_command(theta, cx, cy, rx, ry, z_x, z_y, k, obstacles_x, obstacles_y,
-                        other_x, other_y, limits, dt, apf_enabled, d_x, d_y, limit, band):
+                        obstacles_room, other_x, other_y, limits, dt, apf_enabled, d_x, d_y,
+                        limit, band):
     """Either robot's command in the ``safe`` avoidance mode (core/avoidance.py): the law
     (24) from its errors z (10) or (11), the APF (27)-(28) of the obstacles alone (no
     repulsion from the other robot), the circulation about the other robot's centre
-    (other_x, other_y) within ``limit`` + ``band``, the disturbance d of (15), then the FL
-    inverse (2) and the clipping. (cx, cy): this robot's centre, (rx, ry) its point R.
-    Returns (v, omega, u_x, u_y)."""
+    (other_x, other_y) within ``limit`` + ``band`` (``obstacles_room``: per obstacle,
+    ``limit`` plus the obstacle's own limit, for the side it turns to), the disturbance d
+    of (15), then the FL inverse (2) and the clipping. (cx, cy): this robot's centre, (rx,
+    ry) its point R. Returns (v, omega, u_x, u_y)."""
     ux, uy = ground_velocity_input(z_x, z_y, k)
-    cox, coy = apf.g1_correction(rx, ry, obstacles_x, obstacles_y, limits.k_rep, limits.d_rep,
-                                 limits.mass, dt)
     if apf_enabled:
+        cox, coy = apf.g1_correction(rx, ry, obstacles_x, obstacles_y, limits.k_rep,
+                                     limits.d_rep, limits.mass, dt)
         ux = ux + cox
         uy = uy + coy
     ux, uy = avoidance.circulation(ux, uy, cx, cy, rx - z_x, ry - z_y, other_x, other_y, limit,
-                                   band)
+                                   band, obstacles_x, obstacles_y, obstacles_room)
     ux = ux + d_x
     uy = uy + d_y
     v, omega = models.unicycle_command(theta, ux, uy, limits.r, limits.v_max, limits.omega_max)

@@ -165,10 +165,17 @@ class GroundControllerCore:
         ox, oy = other.x, other.y
         # the circulation turns at the distance the guard keeps when it can: the limit and
         # the live margin (below)
-        limit = 2.0 * self.guard.d_safe + self.guard.clearance + SAFE_LIVE_MARGIN
+        g = self.guard
+        limit = 2.0 * g.d_safe + g.clearance + SAFE_LIVE_MARGIN
+        # the room each obstacle leaves beside the other robot: this limit and its own (the
+        # cones first, then the dynamic obstacles, as self.obstacles(now) stacks them)
+        n_static = self.static_obstacles.shape[0]
+        room = np.full(obs_x.shape[0], limit + g.d_safe + g.clearance + g.jammer_radius)
+        room[:n_static] = limit + g.d_safe + g.clearance + g.cone_radius
         v, w, _, _ = control.safe_ground_command(
-            me.yaw, me.x, me.y, rx, ry, zx, zy, self.k, obs_x, obs_y, ox, oy, self.limits,
-            self.dt, self.apf_enabled, 0.0, 0.0, limit, avoidance.CIRCULATION_BAND)
+            me.yaw, me.x, me.y, rx, ry, zx, zy, self.k, obs_x, obs_y, room, ox, oy,
+            self.limits, self.dt, self.apf_enabled, 0.0, 0.0, limit,
+            avoidance.CIRCULATION_BAND)
         return v, w
 
     def _guarded(self, me, v: float, w: float, now: float) -> Tuple[float, float]:

@@ -216,6 +216,8 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
         others_x[j + 1] = obs_x[j]
         others_y[j + 1] = obs_y[j]
         others_limit[j + 1] = guard_params[5]
+    # the circulation's room between the other robot and each obstacle (core/avoidance.py)
+    obs_room = guard_params[3] + others_limit[1:]
     # The commands in flight: a ring of the last n_ring sent (phi, theta, v1, w1, v2, w2).
     n_ring = 1
     for n in range(n_runs):
@@ -264,11 +266,11 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
             theta = theta + d[1]
             if safe_avoidance:
                 v1, w1, _, _ = control.safe_ground_command(
-                    th1, x1, y1, r1x, r1y, e_1x, e_1y, k_1, obs_x, obs_y, x2, y2, limits, dt,
-                    apf_enabled, d[2], d[3], guard_params[3], safe_params[0])
+                    th1, x1, y1, r1x, r1y, e_1x, e_1y, k_1, obs_x, obs_y, obs_room, x2, y2,
+                    limits, dt, apf_enabled, d[2], d[3], guard_params[3], safe_params[0])
                 v2, w2, _, _ = control.safe_ground_command(
-                    th2, x2, y2, r2x, r2y, e_2x, e_2y, k_2, obs_x, obs_y, x1, y1, limits, dt,
-                    apf_enabled, d[4], d[5], guard_params[3], safe_params[0])
+                    th2, x2, y2, r2x, r2y, e_2x, e_2y, k_2, obs_x, obs_y, obs_room, x1, y1,
+                    limits, dt, apf_enabled, d[4], d[5], guard_params[3], safe_params[0])
             else:
                 v1, w1, _, _ = control.g1_command(th1, r1x, r1y, ax, ay, target, k_1, obs_x,
                                                   obs_y, limits, dt, apf_enabled, d[2], d[3])
