@@ -2,14 +2,18 @@
 recorded and read back. The formation monitor's t-bar (its last /formation/error in the
 same bag) is `analyze`'s on the same poses (the bag's, up to the newest sample the
 monitor had looked at) to a microsecond, however the machine scheduled the monitor; the
-read-back t-bar (from the supervisor's start) is the offline study's within 10 %."""
+read-back t-bar (from the supervisor's start) is the offline study's within 10 %. A run's
+master is started and waited for before roslaunch (whose own wait, 10 s, a busy CI machine
+overran), and a port that is not a master's is a clear error, not a hang."""
 
 import glob
 import os
+import socket
 
 import pytest
 
-from airground_formation.live.runs import monitor_and_analysis, read_run, run_live
+from airground_formation.live.runs import (LiveGraphError, monitor_and_analysis, read_run,
+                                          run_live, start_master, stop_process)
 from airground_formation.study.scenario import load_scenario
 from airground_formation.study.simulation import make_setup, simulate
 
@@ -31,3 +35,22 @@ def test_one_live_run_reads_back_as_the_monitor_saw_it(ros_env, tmp_path):
     assert abs(run.t_bar - offline) <= 0.10 * offline, (run.t_bar, offline)
     assert not run.collided and run.min_d12 > 0.26
     assert read_run(bags[0], "exp_triangle_top")["t_bar"] == run.t_bar
+
+
+def test_a_runs_master_answers_before_roslaunch_and_a_taken_port_is_an_error(ros_env):
+    import xmlrpc.client
+    from airground_formation.ports import free_port
+    port = free_port()
+    proc = start_master(port, ros_env)
+    try:   # it answers the master API at once: what roslaunch waits for
+        code, _, pid = xmlrpc.client.ServerProxy("http://127.0.0.1:{}".format(port)).getPid("/t")
+        assert code == 1 and pid == proc.pid
+    finally:
+        stop_process(proc)
+    assert proc.returncode is not None
+    # a port some other program listens on: no master answers there, an error naming it
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen(1)
+        with pytest.raises(LiveGraphError, match=str(taken.getsockname()[1])):
+            start_master(taken.getsockname()[1], ros_env, timeout=5.0)

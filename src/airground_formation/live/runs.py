@@ -184,6 +184,66 @@ def links_key(folder: str) -> str:
     return path
 
 
+#: How long (s) a run's master has to answer before the run is given up: roslaunch's own
+#: wait is 10 s (roslaunch.launch._TIMEOUT_MASTER_START), which a busy 2-core machine
+#: starting several launches at once overran in CI ("could not contact master").
+MASTER_START_TIMEOUT = 60.0
+
+
+def _master_answers(uri: str, timeout: float) -> bool:
+    """True when the master at ``uri`` answers getPid within ``timeout`` s (a socket that
+    accepts and never answers is not one: every wait is bounded)."""
+    import http.client
+    import xmlrpc.client
+
+    class _Transport(xmlrpc.client.Transport):
+        def make_connection(self, host):
+            conn = super().make_connection(host)
+            conn.timeout = timeout
+            return conn
+
+    try:
+        xmlrpc.client.ServerProxy(uri, transport=_Transport()).getPid("/live_runs")
+        return True
+    except (OSError, xmlrpc.client.Error, http.client.HTTPException):
+        return False
+
+
+def start_master(port: int, env: Mapping[str, str],
+                 timeout: float = MASTER_START_TIMEOUT) -> "subprocess.Popen[bytes]":
+    """``rosmaster --core -p port``, returned once it answers getPid over XML-RPC (the
+    master API), or LiveGraphError when it exits or has not answered within ``timeout``."""
+    if shutil.which("rosmaster", path=env.get("PATH")) is None:
+        raise LiveGraphError("rosmaster is not on PATH: source the catkin workspace "
+                             "(scripts/env.sh after make setup)")
+    proc = subprocess.Popen(["rosmaster", "--core", "-p", str(port)], env=dict(env),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    uri = "http://127.0.0.1:{}".format(port)
+    deadline = time.monotonic() + timeout
+    while True:
+        if proc.poll() is not None:
+            raise LiveGraphError("the run's master on port {} exited with {} before it "
+                                 "answered".format(port, proc.returncode))
+        if _master_answers(uri, max(1.0, min(5.0, deadline - time.monotonic()))):
+            return proc
+        if time.monotonic() > deadline:
+            stop_process(proc)
+            raise LiveGraphError("the run's master on port {} did not answer within {:g} s "
+                                 "(is the port another program's?)".format(port, timeout))
+        time.sleep(0.1)   # polling a process that is starting; the deadline bounds it
+
+
+def stop_process(proc: "subprocess.Popen[bytes]", timeout: float = 10.0) -> None:
+    """SIGTERM, then SIGKILL after ``timeout`` s."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
 def run_live(scenario: str, seed: int, rate: float, workdir: str,
              env: Optional[Mapping[str, str]] = None, keep: bool = False) -> LiveRun:
     """Launch, record and read back one run of ``scenario`` with stub seed ``seed`` at
@@ -202,7 +262,15 @@ def run_live(scenario: str, seed: int, rate: float, workdir: str,
     if not env.get("AIRGROUND_KEY_FILE"):   # sim.launch's key_file: the links signed
         env["AIRGROUND_KEY_FILE"] = links_key(run_dir)
     sc = load_scenario(scenario)
-    cmd = ["roslaunch", "-p", str(master), "airground_formation", "sim.launch"] + \
+    # the master first, waited for: roslaunch then finds it at ROS_MASTER_URI
+    try:
+        master_proc = start_master(master, env)
+    except LiveGraphError as exc:
+        if not keep:
+            shutil.rmtree(run_dir, ignore_errors=True)
+        return LiveRun(scenario, seed, rate, None, None, None, False, None, None, 0.0, None,
+                       -1, error=str(exc))
+    cmd = ["roslaunch", "airground_formation", "sim.launch"] + \
         launch_args(scenario, seed, rate, run_dir, ports)
     t0 = time.monotonic()
     try:
@@ -212,6 +280,8 @@ def run_live(scenario: str, seed: int, rate: float, workdir: str,
     except subprocess.TimeoutExpired as exc:
         out = exc.stdout or ""
         out, code = out if isinstance(out, str) else out.decode(errors="replace"), -1
+    finally:
+        stop_process(master_proc)
     wall = time.monotonic() - t0
     paced = re.search(r"paced: held back in \d+ passes, ([\d.]+) s of wall time", out)
     stopped = re.search(r"stub: stopped at t = ([\d.]+) s", out)
