@@ -30,6 +30,7 @@
   <arg name="stale_timeout" default="0.1"/>
   <arg name="hold_time" default="0" doc="end the launch once the formation held this long (s); 0: never"/>
   <arg name="duration" default="0" doc="end the launch after this many seconds of formation data; 0: never"/>
+  <arg name="command_latency" default="0" doc="the command link's delay (s) the robots' guard allows for, every body (0.12) or per body (g1=0.12,g2=0.12): its limits grow by 2 v_max x the robots' larger delay, and the tightest feasible shape with them (docs/safety.md, 'The link's delay'); 0: the loop's own delay only"/>
   <arg name="guard" default="true" doc="the collision guard on the robots' commands (beyond the paper; docs/safety.md)"/>
   <arg name="avoidance" default="" doc="between the ground robots: paper (the APF (26)-(28); G2 yields to G1 in the guard) or safe (no repulsion between the robots, a circulation, the reciprocal guard: every feasible shape forms; needs guard:=true; docs/safety.md); empty: the scenario's avoidance key (paper when it has none)"/>
   <arg name="auto_start" default="false" doc="false: the operator starts with 'rosservice call /formation/start' once every agent is ready; true: start as soon as they are"/>
@@ -69,6 +70,7 @@
     <param name="stale_timeout" value="$(arg stale_timeout)"/>
     <param name="guard" value="$(arg guard)"/>
     <param name="avoidance" type="str" value="$(arg avoidance)"/>
+    <param name="command_latency" type="str" value="$(arg command_latency)"/>
   </node>
   <node name="g2_controller" pkg="airground_formation" type="ground_controller" respawn="true">
     <param name="role" value="g2"/>
@@ -78,6 +80,7 @@
     <param name="stale_timeout" value="$(arg stale_timeout)"/>
     <param name="guard" value="$(arg guard)"/>
     <param name="avoidance" type="str" value="$(arg avoidance)"/>
+    <param name="command_latency" type="str" value="$(arg command_latency)"/>
   </node>
   <node name="formation_supervisor" pkg="airground_formation" type="formation_supervisor"
         output="screen">

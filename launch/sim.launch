@@ -15,7 +15,7 @@
   <arg name="latency" default="0.0" doc="mocap latency (s)"/>
   <arg name="dropout" default="0.0" doc="probability that a mocap sample is lost"/>
   <arg name="watchdog" default="0.25" doc="robots' command watchdog (s)"/>
-  <arg name="command_latency" default="0" doc="the command link's delay in the stub: each command acts this many seconds of simulated time after the stub received it, for every body (0.12) or per body (g1=0.12,g2=0.12,drone=0.12; a body left out: 0); 0: at once (docs/study.md, 'A command delay in the study and the stub')"/>
+  <arg name="command_latency" default="0" doc="the command link's delay in the stub: each command acts this many seconds of simulated time after the stub received it, for every body (0.12) or per body (g1=0.12,g2=0.12,drone=0.12; a body left out: 0), and the robots' guard allows for it (its limits grow by 2 v_max x the robots' larger delay: docs/safety.md, 'The link's delay'); 0: at once (docs/study.md, 'A command delay in the study and the stub')"/>
   <arg name="stale_timeout" default="0.1" doc="a pose older than this (s of sim time, whatever the rate) is stale"/>
   <arg name="stub_args" default="" doc="more stub options (e.g. --blackout g1:10:10.5)"/>
   <arg name="command_port" default="7410"/>
@@ -109,6 +109,7 @@
       <param name="mode" value="$(arg mode)"/>
       <param name="guard" value="$(arg guard)"/>
       <param name="avoidance" type="str" value="$(arg avoidance)"/>
+      <param name="command_latency" type="str" value="$(arg command_latency)"/>
     </node>
     <node name="g2_controller" pkg="airground_formation" type="ground_controller"
           respawn="$(arg respawn)" respawn_delay="$(arg respawn_delay)"
@@ -122,6 +123,7 @@
       <param name="mode" value="$(arg mode)"/>
       <param name="guard" value="$(arg guard)"/>
       <param name="avoidance" type="str" value="$(arg avoidance)"/>
+      <param name="command_latency" type="str" value="$(arg command_latency)"/>
     </node>
     <node name="formation_supervisor" pkg="airground_formation" type="formation_supervisor"
           output="screen">

@@ -20,6 +20,8 @@ CASES = [
     ("ground_controller", "v_max", "-1.0", "~v_max: must be positive"),
     ("ground_controller", "k_rep", "nan", "~k_rep: must be finite"),
     ("ground_controller", "role", "g3", "~role must be g1 or g2"),
+    ("ground_controller", "command_latency", "fast", "~command_latency fast: 'fast': need seconds"),
+    ("ground_controller", "command_latency", "g7=0.1", "~command_latency g7=0.1: no body 'g7'"),
     ("drone_controller", "scenario", "no_such_scenario", "neither a file nor a shipped scenario"),
     ("mocap_relay", "port", "70000", "~port: must be a port in 1..65535"),
     ("mocap_relay", "stamp", "sendr", "~stamp: must be one of sender, receipt"),

@@ -388,3 +388,31 @@ def test_back_to_paper_the_guard_stays_only_where_it_was_asked_for():
     assert with_avoidance(with_avoidance(paper_guarded, "safe"), "paper").guard
     assert not with_avoidance(with_avoidance(load_scenario("line_segment"), "safe"),
                               "paper").guard
+
+
+def test_with_a_command_delay_the_guard_keeps_the_robots_apart():
+    # 120 ms on both robots' links: the guard's limits grow by 2 v_max x 0.12 s; without
+    # that the pair met at 0.237 m in this scenario (each acting on its command 6 samples
+    # after the poses it was made from)
+    from airground_formation.core.guard import delay_clearance
+    assert delay_clearance(0.5, 0.12) == pytest.approx(0.12)
+    with pytest.raises(ValueError):
+        delay_clearance(0.5, math.nan)
+    sc = with_avoidance(load_scenario("cones"), "safe")
+    setup = replace(make_setup(sc, "ideal"), command_delay=(0, 6, 6))
+    assert setup.link_clearance == pytest.approx(0.12)
+    run = simulate(setup)[0]
+    assert not run.collided and run.min_center_distance_12 > 2 * 0.13, run
+    # none without the guard's delay, and none without a guard
+    assert make_setup(sc, "ideal").link_clearance == 0.0
+
+
+def test_with_a_command_delay_a_tight_shape_is_refused_naming_the_pair():
+    scenario = with_avoidance(load_scenario(DEADLOCK_PAIR), "safe")   # 0.671 m
+    setup = make_setup(scenario, "ideal")
+    with pytest.raises(ConfigError) as err:
+        replace(setup, command_delay=(0, 2, 2))                         # + 0.04 m: 0.69 m
+    assert err.value.key == "delta_12" and "command link's delay" in str(err.value)
+    # without the guard nothing grows
+    replace(make_setup(replace(scenario, avoidance="paper", guard=False), "ideal"),
+            command_delay=(0, 2, 2))

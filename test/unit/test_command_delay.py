@@ -171,7 +171,7 @@ def test_a_delay_longer_than_the_run_leaves_the_plant_at_rest(root):
 # The stub: --command-latency (stub/world.py, stub/server.py, cli/stub.py)
 
 from airground_formation import cli  # noqa: E402
-from airground_formation.cli.stub import command_latencies  # noqa: E402
+from airground_formation.latency import command_latencies, latency_of  # noqa: E402
 from airground_formation.errors import AirGroundError  # noqa: E402
 from airground_formation.station import protocol as proto  # noqa: E402
 from airground_formation.stub.build import StubOptions, build_stub  # noqa: E402

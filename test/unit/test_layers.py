@@ -16,7 +16,7 @@ PKG_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.a
     __file__)))), "src", "airground_formation")
 
 #: Modules at the package's top level: shared by every layer.
-COMMON = {"errors", "validation", "ports", "__init__", "__main__"}
+COMMON = {"errors", "validation", "ports", "latency", "__init__", "__main__"}
 
 #: layer -> the package's layers it may import (itself and COMMON always allowed).
 ALLOWED_LAYERS = {

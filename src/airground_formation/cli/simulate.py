@@ -34,6 +34,8 @@ command sent D steps earlier, and nothing (zero) before the first arrives, the i
 of 'gains --delay-steps' (synthesis/delay.py). 6 samples are 120 ms: the paper's simulation
 gains are stable up to 4 (docs/study.md, "Delay margins and delay-certified gains").
 0 (the default) is the paper's loop; with a delay the JSON also gives command_delay_steps.
+With the guard on, its limits grow by 2 v_max x the robots' larger delay, and the feasible
+spacing with them (docs/safety.md, "The link's delay").
 
 --drone-bias ROLL,PITCH (rad) adds a constant attitude trim bias to the attitude the drone
 flies, --drone-wind AX,AY (m/s^2, world frame) a steady wind's acceleration (beyond the

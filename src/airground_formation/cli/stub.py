@@ -5,6 +5,7 @@ import math
 import sys
 
 from airground_formation.errors import AirGroundError
+from airground_formation.latency import command_latencies
 
 
 def _blackout(text: str):
@@ -69,41 +70,6 @@ def _stream_windows(flag: str, windows, starts, scenario_name: str):
                 flag, t0, duration))
         out.append((body, t0, t0 + duration))
     return tuple(out)
-
-
-#: The longest command latency the stub takes (s of simulated time), as --latency's bound.
-MAX_COMMAND_LATENCY = 1.0
-
-
-def command_latencies(text: str, starts, scenario_name: str):
-    """``--command-latency S`` (every body) or ``BODY=S,...`` (a body left out: 0) as the
-    StubConfig's ((body, s), ...); a bad value is an AirGroundError naming the option."""
-    def seconds(item, value):
-        try:
-            out = float(value)
-        except ValueError:
-            out = math.nan
-        if not (math.isfinite(out) and 0 <= out <= MAX_COMMAND_LATENCY):
-            raise AirGroundError("--command-latency {}: {!r}: need seconds in 0..{:g} (S, or "
-                                 "BODY=S,... over {})".format(text, item, MAX_COMMAND_LATENCY,
-                                                              ", ".join(sorted(starts))))
-        return out
-    text = text.strip()
-    if "=" not in text:
-        value = seconds(text, text)
-        return tuple((body, value) for body in sorted(starts) if value > 0)
-    mapping = {}
-    for item in text.split(","):
-        body, _, value = item.partition("=")
-        body = body.strip()
-        if body not in starts:
-            raise AirGroundError("--command-latency {}: no body {!r} in scenario {} (bodies: "
-                                 "{})".format(text, body, scenario_name,
-                                              ", ".join(sorted(starts))))
-        if body in mapping:
-            raise AirGroundError("--command-latency {}: {} given twice".format(text, body))
-        mapping[body] = seconds(item, value)
-    return tuple((body, mapping[body]) for body in sorted(mapping) if mapping[body] > 0)
 
 
 #: The fastest real-time factor at which the live graph was measured faithful to the

@@ -76,20 +76,24 @@ def feasible_spacing(d_safe: float, r: float, margin: float = FEASIBILITY_MARGIN
 
 
 def check_formation(pairs: Iterable[Tuple[str, Sequence[float]]], d_safe: float, r: float,
-                    source: Optional[str] = None, margin: float = FEASIBILITY_MARGIN) -> None:
+                    source: Optional[str] = None, margin: float = FEASIBILITY_MARGIN,
+                    link_clearance: float = 0.0) -> None:
     """Raise ConfigError naming the first pair whose desired spacing is below
-    :func:`feasible_spacing`. ``pairs``: (key, (dx, dy)) of the robots' desired offsets,
-    e.g. ``[("delta_12", (dx, dy))]`` for G1-G2."""
-    bound = feasible_spacing(d_safe, r, margin)
+    :func:`feasible_spacing` (plus ``link_clearance``, what the guard adds for the command
+    link's delay: core/guard.py:delay_clearance). ``pairs``: (key, (dx, dy)) of the robots'
+    desired offsets, e.g. ``[("delta_12", (dx, dy))]`` for G1-G2."""
+    bound = feasible_spacing(d_safe, r, margin + link_clearance)
+    link = "" if link_clearance <= 0 else (
+        " and {:g} m for the command link's delay (2 v_max x the delay)".format(link_clearance))
     for key, (dx, dy) in pairs:
         spacing = math.hypot(dx, dy)
         if not spacing >= bound:
             raise ConfigError(key, "the robots' desired points R are {:.3f} m apart, below the "
-                              "feasible spacing 2 (d_Safe + R) + {:g} = {:.3f} m "
+                              "feasible spacing 2 (d_Safe + R) + {:g}{} = {:.3f} m "
                               "(d_Safe {:g} m, R {:g} m): their centres could end within the "
                               "guard's limit and the shape would never be formed "
                               "(docs/safety.md, 'The safe mode')".format(
-                                  spacing, margin, bound, d_safe, r), source)
+                                  spacing, margin, link, bound, d_safe, r), source)
 
 
 def formation_pairs(delta_12: Sequence[float]) -> List[Tuple[str, Tuple[float, float]]]:

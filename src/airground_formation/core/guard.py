@@ -106,6 +106,22 @@ PRIORITY_MARGIN = 0.02
 #: Added to every limit (m): the collision test of Fig. 5 counts d = limit as a collision.
 CLEARANCE = 0.005
 
+def delay_clearance(v_max: float, latency: float) -> float:
+    """The clearance (m) the guard adds to every limit for a command link of ``latency``
+    s, beyond the paper (docs/safety.md, 'The link's delay'): 2 v_max latency.
+
+    The guard's command acts ``latency`` later than the poses it was made from, while each
+    robot still runs the commands in flight: over that time each centre moves at most
+    v_max latency from where the barrier (G) took it, so a distance between two robots can
+    shrink by 2 v_max latency beyond what (G) allows, and one to a cone by v_max latency
+    (the larger figure is added to every limit). The same figure as the live loop's own
+    delay in station/ground_control.LIVE_CLEARANCE, for the link."""
+    if not (math.isfinite(latency) and latency >= 0 and math.isfinite(v_max) and v_max >= 0):
+        raise ValueError("latency and v_max must be finite and >= 0, got {!r}, {!r}".format(
+            latency, v_max))
+    return 2.0 * v_max * latency
+
+
 #: Constraint tolerance of the closed-form solve (in the units of (G), m^2/s).
 TOLERANCE = 1e-9
 

@@ -210,7 +210,7 @@ def _master_answers(uri: str, timeout: float) -> bool:
 
 
 def start_master(port: int, env: Mapping[str, str],
-                 timeout: float = MASTER_START_TIMEOUT) -> "subprocess.Popen[bytes]":
+                 timeout: float = MASTER_START_TIMEOUT) -> subprocess.Popen:
     """``rosmaster --core -p port``, returned once it answers getPid over XML-RPC (the
     master API), or LiveGraphError when it exits or has not answered within ``timeout``."""
     if shutil.which("rosmaster", path=env.get("PATH")) is None:
@@ -233,7 +233,7 @@ def start_master(port: int, env: Mapping[str, str],
         time.sleep(0.1)   # polling a process that is starting; the deadline bounds it
 
 
-def stop_process(proc: "subprocess.Popen[bytes]", timeout: float = 10.0) -> None:
+def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> None:
     """SIGTERM, then SIGKILL after ``timeout`` s."""
     if proc.poll() is None:
         proc.terminate()

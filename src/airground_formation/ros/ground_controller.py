@@ -15,13 +15,16 @@ from std_msgs.msg import Bool
 
 from airground_formation.core.avoidance import check_formation, formation_pairs
 from airground_formation.core.control import GroundLimits
+from airground_formation.core.guard import delay_clearance
+from airground_formation.latency import latency_of
 from airground_formation.msg import ObstacleArray
 from airground_formation.ros import params
 from airground_formation.ros.controller_loop import ControllerAgent, ControllerLoop
 from airground_formation.ros.start_stop import start_gate
 from airground_formation.ros.subscriptions import WatchedSubscriber
 from airground_formation.ros.wiring import POSE_TOPIC, fatal, tracker_callback
-from airground_formation.station.ground_control import GroundControllerCore, GuardSettings
+from airground_formation.station.ground_control import (LIVE_CLEARANCE, GroundControllerCore,
+                                                        GuardSettings)
 
 
 class GroundAgent(ControllerAgent):
@@ -64,9 +67,9 @@ class GroundAgent(ControllerAgent):
 
 def controller(role):
     """(GroundControllerCore, dt) from the node's parameters: the scenario's target and
-    cones, ~v_max, ~omega_max, ~k_rep, ~d_rep, ~mass, ~mode, ~avoidance, ~d_safe, and with
-    ~guard ~cone_radius, ~jammer_radius; a bad value, or a formation below the feasible
-    spacing (core/avoidance.py), ends the node naming it."""
+    cones, ~v_max, ~omega_max, ~k_rep, ~d_rep, ~mass, ~mode, ~avoidance, ~d_safe,
+    ~command_latency, and with ~guard ~cone_radius, ~jammer_radius; a bad value, or a
+    formation below the feasible spacing (core/avoidance.py), ends the node naming it."""
     try:
         scenario, gains = params.scenario_and_gains()
         limits = GroundLimits(r=gains.model.r, v_max=params.number("v_max", 0.5, positive=True),
@@ -82,10 +85,17 @@ def controller(role):
         # ~avoidance: paper or safe (core/avoidance.py); empty: the scenario's
         avoidance_mode = params.param("avoidance", "") or scenario.avoidance
         d_safe = params.number("d_safe", 0.13, positive=True)
-        check_formation(formation_pairs(scenario.target[4:6]), d_safe, gains.model.r,
-                        scenario.source)
-        settings = None
         guard_on = params.param("guard", False)
+        # ~command_latency: the command link's delay the guard allows for (S or BODY=S,...,
+        # as the stub's --command-latency; the robots' larger one counts)
+        bodies = ("drone", "g1", "g2") + (("jammer",) if scenario.jammer_start else ())
+        latency_text = str(params.param("command_latency", "0"))
+        latency = max(latency_of(latency_text, body, bodies, scenario.name)
+                      for body in ("g1", "g2"))
+        link = delay_clearance(limits.v_max, latency) if guard_on else 0.0
+        check_formation(formation_pairs(scenario.target[4:6]), d_safe, gains.model.r,
+                        scenario.source, link_clearance=link)
+        settings = None
         if avoidance_mode == "safe" and not guard_on:
             raise ValueError("~guard must be true with ~avoidance safe (its reciprocal guard "
                              "is what keeps the robots apart), got false")
@@ -95,7 +105,7 @@ def controller(role):
                 cone_radius=params.number("cone_radius", scenario.obstacle_radius,
                                           nonnegative=True),
                 jammer_radius=params.number("jammer_radius", 0.13, nonnegative=True),
-                avoidance_mode=avoidance_mode)
+                clearance=LIVE_CLEARANCE + link, avoidance_mode=avoidance_mode)
         core = GroundControllerCore(role, gains, scenario.target, limits, params.pose_limits(),
                                     apf_enabled=mode != "no_apf", guard_settings=settings)
         core.set_obstacles(scenario.obstacles, 0.0, static=True)  # cones: from the scenario

@@ -104,6 +104,11 @@ class SimulationSetup:
                                                                          self.mode))
         check_reading(self.noise_reading, self.dt)
         check_command_delay(self.command_delay)
+        if self.scenario.guard and self.link_clearance > 0:
+            # the guard's limits grow with the link's delay, and the tightest shape with them
+            avoidance.check_formation(
+                avoidance.formation_pairs(self.scenario.target[4:6]), self.params.d_safe,
+                self.limits.r, self.scenario.source, link_clearance=self.link_clearance)
 
     @property
     def dt(self) -> float:
@@ -114,6 +119,13 @@ class SimulationSetup:
         """The clip of the drone's law: the inner loop's limit with integral action (its
         anti-windup needs it), none (inf) for the paper's law (24)."""
         return self.params.tilt_limit if self.gains.has_integral else math.inf
+
+    @property
+    def link_clearance(self) -> float:
+        """What the guard adds to its limits for the robots' command delay (m,
+        core/guard.py:delay_clearance; 0 without one)."""
+        return guard.delay_clearance(self.limits.v_max,
+                                     max(self.command_delay[1:]) * self.gains.model.dt)
 
     @property
     def n_steps(self) -> int:
@@ -394,8 +406,9 @@ def guard_parameters(setup: SimulationSetup) -> np.ndarray:
     gp = setup.guard
     weight = setup.limits.r ** 2 if gp.omega_weight is None else gp.omega_weight
     d_safe = setup.params.d_safe
-    return np.array([gp.gain, gp.projection, weight, 2.0 * d_safe + gp.clearance,
-                     gp.priority_margin, setup.scenario.obstacle_radius + d_safe + gp.clearance],
+    clearance = gp.clearance + setup.link_clearance   # the link's delay: beyond the paper
+    return np.array([gp.gain, gp.projection, weight, 2.0 * d_safe + clearance,
+                     gp.priority_margin, setup.scenario.obstacle_radius + d_safe + clearance],
                     dtype=float)
 
 
@@ -441,7 +454,8 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
     if sc.avoidance == "safe":   # the scenario's own target is checked by make_setup
         for row in all_targets:
             avoidance.check_formation(avoidance.formation_pairs(row[4:6]),
-                                      setup.params.d_safe, setup.limits.r, sc.source)
+                                      setup.params.d_safe, setup.limits.r, sc.source,
+                                      link_clearance=setup.link_clearance)
     all_delays = delay_steps(per_run(start_delays, sc.start_delay, 3, "start_delays"), dt)
     obs_x, obs_y = control.obstacle_arrays(sc.obstacles)
     feedback = control.drone_feedback_matrix(setup.gains)
