@@ -32,6 +32,44 @@ def _live_runs(args: argparse.Namespace, report):
     return rows, ""
 
 
+def _fit_testbed(args: argparse.Namespace) -> int:
+    """--fit-testbed OUT: the grid search of study/testbed.py, written as a testbed file."""
+    from airground_formation.study.reproduction import Progress
+    from airground_formation.study.testbed import fit_testbed, testbed_yaml
+    fit = fit_testbed(progress=None if args.quiet else Progress("fit-testbed"))
+    with open(args.fit_testbed, "w", encoding="utf-8") as handle:
+        handle.write(testbed_yaml(fit))
+    print("fit-testbed: attitude_tau {:g} s, link_delay {:g} s, largest t-bar error {:.1f} % "
+          "({}); wrote {}".format(fit.model.attitude_tau, fit.model.link_delay,
+                                  100 * fit.max_error, ", ".join(
+                                      "{} {:.2f} s".format(n, t) for n, t in fit.t_bars.items()),
+                                  args.fit_testbed))
+    return 0
+
+
+def _testbed_only(args: argparse.Namespace) -> int:
+    """--testbed-only: rewrite the testbed section of an existing --out."""
+    from airground_formation.study.reproduction import experiments_testbed_section
+    from airground_formation.study.testbed import TESTBED_HEADING
+    try:
+        with open(args.out, encoding="utf-8") as handle:
+            text = handle.read()
+    except OSError as exc:
+        raise AirGroundError("--testbed-only rewrites the testbed section of an existing {}: "
+                             "{}".format(args.out, exc))
+    if TESTBED_HEADING not in text:
+        raise AirGroundError("{} has no '{}' section to rewrite".format(
+            args.out, TESTBED_HEADING.strip()))
+    start = text.index(TESTBED_HEADING)
+    end = text.find("\n## ", start + len(TESTBED_HEADING))
+    end = len(text) if end < 0 else end
+    text = text[:start] + experiments_testbed_section(args.testbed) + text[end:]
+    with open(args.out, "w", encoding="utf-8") as handle:
+        handle.write(text)
+    print("wrote the testbed section of {}".format(args.out))
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from airground_formation.study.reproduction import (LIVE_HEADING, live_graph_section,
                                                         write_reproduction)
@@ -46,6 +84,10 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.live_rate) and 0 < args.live_rate <= 10):
         raise AirGroundError("--live-rate must be in (0, 10], got {}".format(args.live_rate))
     report = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    if args.fit_testbed:
+        return _fit_testbed(args)
+    if args.testbed_only:
+        return _testbed_only(args)
     if args.live_only:
         try:
             with open(args.out, encoding="utf-8") as handle:
@@ -66,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     write_reproduction(args.out, args.figures, runs=args.runs, seed=args.seed,
                        progress=not args.quiet, sweep_runs=args.sweep_runs,
                        cone_draws=args.cone_draws, live_results=live_results,
-                       live_missing=why)
+                       live_missing=why, testbed_path=args.testbed)
     print("wrote {} (figures in {})".format(args.out, args.figures))
     return 0
 
@@ -101,5 +143,13 @@ def register(sub) -> None:
     rep.add_argument("--live-json", metavar="OUT.json", help="also write the live runs here")
     rep.add_argument("--live-only", action="store_true",
                      help="run only the live graph and rewrite only its section of --out")
+    rep.add_argument("--testbed", metavar="FILE",
+                     help="the testbed file of Section 5's testbed section "
+                          "(config/testbed_ardrone.yaml)")
+    rep.add_argument("--testbed-only", action="store_true",
+                     help="rewrite only the testbed section of --out")
+    rep.add_argument("--fit-testbed", metavar="OUT.yaml",
+                     help="fit the testbed model to the three experiments' t-bar (a grid "
+                          "search, about 2 min) and write it as a testbed file; nothing else")
     rep.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     rep.set_defaults(func=run)

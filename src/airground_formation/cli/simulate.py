@@ -37,6 +37,12 @@ gains are stable up to 4 (docs/study.md, "Delay margins and delay-certified gain
 With the guard on, its limits grow by 2 v_max x the robots' larger delay, and the feasible
 spacing with them (docs/safety.md, "The link's delay").
 
+--testbed FILE applies a model of the Section 5 testbed (study/testbed.py, beyond the
+paper): the drone's inner attitude loop as a first-order lag (attitude_tau), a delay on
+every agent's command (link_delay, in samples; added to --delay-steps) and the mocap's
+position noise (mocap_noise); config/testbed_ardrone.yaml is the one fitted to the three
+experiments (docs/reproduction.md, "The testbed model"). Without it, nothing changes.
+
 --drone-bias ROLL,PITCH (rad) adds a constant attitude trim bias to the attitude the drone
 flies, --drone-wind AX,AY (m/s^2, world frame) a steady wind's acceleration (beyond the
 paper; they override the scenario's drone_bias / drone_wind). With the paper's PD law the
@@ -65,6 +71,7 @@ examples:
   %(prog)s --scenario line_segment --avoidance safe
   %(prog)s --scenario triangle_top --delay-steps 6 --gains config/gains_delay8.yaml
   %(prog)s --scenario triangle_top --delay-steps drone=6,g1=6,g2=6
+  %(prog)s --scenario exp_triangle_top --testbed config/testbed_ardrone.yaml
   %(prog)s --scenario exp_triangle_top --drone-bias 0.02,0.0 --json
   %(prog)s --scenario exp_triangle_top --drone-bias 0.02,0.0 \
       --gains config/gains_experiment_integral.yaml --json
@@ -199,6 +206,11 @@ def run(args: argparse.Namespace) -> int:
     if args.delay_steps is not None:
         from dataclasses import replace
         setup = replace(setup, command_delay=parse_delay_steps(args.delay_steps))
+    testbed = None
+    if args.testbed is not None:
+        from airground_formation.study.testbed import apply_testbed, load_testbed
+        testbed = load_testbed(args.testbed)
+        setup = apply_testbed(setup, testbed)
     delayed = any(setup.command_delay)
     seeds = list(range(args.seed, args.seed + args.runs))
     progress = Progress("simulate") if args.runs >= 50 and not args.quiet else None
@@ -215,6 +227,11 @@ def run(args: argparse.Namespace) -> int:
         display_path(args.gains or scenario.gains_path))
     if scenario.avoidance != "paper":
         header += ", avoidance {}".format(scenario.avoidance)
+    if testbed is not None:
+        header += ", testbed {} ({}: attitude lag {:g} s, link delay {} samples, mocap " \
+            "noise {:g} m)".format(testbed.name, display_path(args.testbed),
+                                   testbed.attitude_tau, testbed.delay_steps(setup.dt),
+                                   testbed.mocap_noise)
     if delayed:
         header += ", command delay {} samples (dt {:g} s)".format(
             ", ".join("{} {}".format(a, d) for a, d in zip(("drone", "g1", "g2"),
@@ -225,6 +242,10 @@ def run(args: argparse.Namespace) -> int:
             setup.noise_reading.block_variance(setup.params.disturbance_variance))
     delay_key = {"command_delay_steps": dict(zip(("drone", "g1", "g2"), setup.command_delay))
                  } if delayed else {}
+    if testbed is not None:
+        delay_key["testbed"] = {"name": testbed.name, "attitude_tau": testbed.attitude_tau,
+                                "link_delay_steps": testbed.delay_steps(setup.dt),
+                                "mocap_noise": testbed.mocap_noise}
     if args.runs == 1:
         if args.json:
             print(json.dumps(dict(results[0].as_dict(), **delay_key)))
@@ -289,6 +310,10 @@ def register(sub) -> None:
     sim.add_argument("--delay-steps", metavar="D|AGENT=D,...",
                      help="input delay of D samples on each agent's command (drone, g1, g2; "
                           "e.g. 6, or drone=6,g1=6,g2=6; 0: none, the default)")
+    sim.add_argument("--testbed", metavar="FILE",
+                     help="the Section 5 testbed model (config/testbed_ardrone.yaml: the "
+                          "drone's attitude lag, the link's delay, the mocap's noise; beyond "
+                          "the paper)")
     sim.add_argument("--drone-bias", metavar="ROLL,PITCH",
                      help="drone attitude trim bias, rad (beyond the paper)")
     sim.add_argument("--drone-wind", metavar="AX,AY",

@@ -237,6 +237,16 @@ def experiment_rows(figures_dir: Optional[str], doc_dir: str) -> str:
     return "\n".join(rows)
 
 
+def experiments_testbed_section(path: Optional[str] = None) -> str:
+    """The testbed model's section (study/testbed.py) for the Section 5 experiments, from
+    the testbed file at ``path`` (the shipped config/testbed_ardrone.yaml)."""
+    from airground_formation.study.testbed import DEFAULT_TESTBED, load_testbed, testbed_section
+    path = path or DEFAULT_TESTBED
+    shown = os.path.relpath(path, os.path.dirname(os.path.dirname(DEFAULT_TESTBED)))
+    return testbed_section(load_testbed(path), shown if not shown.startswith("..") else path,
+                           paper=[(n, p) for n, p, _, _ in PAPER_EXPERIMENTS])
+
+
 LIVE_HEADING = "\n## Section 5 on the live graph\n"
 LIVE_MARK = "<!-- LIVE GRAPH TABLE (issue 17, item 2): written by live_graph_section() -->"
 
@@ -321,12 +331,13 @@ def live_graph_section(live_results: Optional[Sequence[Dict[str, object]]] = Non
 def write_reproduction(path: str, figures_dir: Optional[str], runs: int = 1000, seed: int = 0,
                        progress: bool = True, sweep_runs: int = 600, cone_draws: int = 40,
                        live_results: Optional[List[Dict[str, object]]] = None,
-                       live_missing: str = "") -> str:
+                       live_missing: str = "", testbed_path: Optional[str] = None) -> str:
     """Regenerate docs/reproduction.md (and its figures); returns the text.
 
     ``runs``: disturbed runs per shape at Sigma = 0.1 I_6; ``sweep_runs``: per shape and
     variance of the sweep and per reading; ``cone_draws``: per cone layout of the cones'
-    order study; ``live_results``, ``live_missing``: see :func:`live_graph_section`.
+    order study; ``live_results``, ``live_missing``: see :func:`live_graph_section`;
+    ``testbed_path``: the testbed file of its section (study/testbed.py; the shipped one).
     """
     from airground_formation.core.error_system import STATE_NAMES
     from airground_formation.study.cones import cones_section
@@ -347,6 +358,7 @@ def write_reproduction(path: str, figures_dir: Optional[str], runs: int = 1000, 
     table = reproduction_table(seed, figures_dir, doc_dir, disturbed=at_paper)
     text = (DOC_INTRO + table + disturbed_md
             + DOC_EXPERIMENTS.format(rows=experiment_rows(figures_dir, doc_dir))
+            + experiments_testbed_section(testbed_path)
             + integral_section() + cones_section(cone_draws, seed)
             + live_graph_section(live_results, live_missing))
     with open(path, "w", encoding="utf-8") as handle:

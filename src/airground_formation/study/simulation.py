@@ -97,6 +97,12 @@ class SimulationSetup:
     # samples by which each agent's command reaches its plant (drone, g1, g2); beyond the
     # paper (its loop has none): the input delay of synthesis/delay.py
     command_delay: Tuple[int, int, int] = (0, 0, 0)
+    # the time constant (s) of the drone's inner attitude loop as a first-order lag; beyond
+    # the paper (its plant tracks the attitude at once, 0): study/testbed.py
+    attitude_tau: float = 0.0
+    # the mocap's position noise (m, standard deviation of each coordinate of each body);
+    # beyond the paper (0: the true positions): study/testbed.py
+    mocap_noise: float = 0.0
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -104,6 +110,12 @@ class SimulationSetup:
                                                                          self.mode))
         check_reading(self.noise_reading, self.dt)
         check_command_delay(self.command_delay)
+        if not (math.isfinite(self.attitude_tau) and 0.0 <= self.attitude_tau <= 2.0):
+            raise ConfigError("attitude_tau", "must be in 0..2 s, got {!r}".format(
+                self.attitude_tau))
+        if not (math.isfinite(self.mocap_noise) and 0.0 <= self.mocap_noise <= 0.1):
+            raise ConfigError("mocap_noise", "must be in 0..0.1 m, got {!r}".format(
+                self.mocap_noise))
         if self.scenario.guard and self.link_clearance > 0:
             # the guard's limits grow with the link's delay, and the tightest shape with them
             avoidance.check_formation(
@@ -173,14 +185,18 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
                 drone_disturbance, k_1, k_2, targets, limits, obs_x, obs_y,
                 apf_enabled, halt_on_collision, collision_distance, full_drone, drone_mass,
                 delay_steps, guard_enabled, guard_params, safe_avoidance, safe_params,
-                command_delay, errors_out, d12_out, traj_out, guard_out):
+                command_delay, mocap_noise, errors_out, d12_out, traj_out, guard_out):
     """Step the fleet for each run of the batch; see the module docstring.
 
     x0[n] = (drone x, y, vx, vy, g1 x, y, theta, g2 x, y, theta), world frame.
     noise: [N, n_steps, 6] input disturbances, or [N, 0, 6] for none.
     feedback, integral_feedback, tilt_limit: the drone's PI law (zero integral_feedback
     and tilt_limit inf: the paper's (24)); drone_disturbance = (roll bias, pitch bias (rad,
-    added to the attitude flown), wind x, wind y (m/s^2, world frame)).
+    added to the attitude flown), wind x, wind y (m/s^2, world frame), the inner attitude
+    loop's lag factor beta = exp(-dt / tau) (0: none, the paper's attitude tracked at once;
+    beyond the paper, study/testbed.py)): the attitude flown follows the one the plant
+    receives as a first-order lag, phi_f(k) = beta phi_f(k - 1) + (1 - beta) phi(k) (the
+    step response of 1 / (tau s + 1) sampled at dt).
     targets[n]: the six numbers of :class:`FormationTarget` of run n.
     delay_steps[n] = (drone, g1, g2): an agent's controller outputs zero before that step.
     guard_params = (gain, projection, omega_weight, G1-G2 limit, G2's priority margin,
@@ -194,12 +210,17 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
     for k < D (the augmented model of :mod:`airground_formation.synthesis.delay`); the
     command sent is the controller's, after the guard; a halt acts on the plant at once.
     All zeros: the command of the step, as without a delay (the same numbers).
+    mocap_noise: [N, n_steps + 1, 6] noise on the positions the controllers, their guards
+    and the errors see (drone x, y, G1 x, y, G2 x, y; the testbed model's mocap, beyond
+    the paper), or [N, 0, 6] for none (the true positions); the plant and the collision
+    test use the true ones.
     errors_out: [N, n_steps + 1, 6]; d12_out: [N, n_steps + 1]; traj_out:
     [N or 0, n_steps + 1, 16] (columns TRAJECTORY_COLUMNS); guard_out[n] = (steps at
     which a guard changed a command, steps at which a guard found no safe command).
     """
     n_runs = x0.shape[0]
     noisy = noise.shape[1] > 0
+    measured = mocap_noise.shape[1] > 0
     record = traj_out.shape[0] > 0
     r = limits.r
     n_obs = obs_x.shape[0]
@@ -248,14 +269,24 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
         px1, py1, px2, py2 = x1, y1, x2, y2
         halted = False
         i_ax, i_ay = 0.0, 0.0   # the drone's integrals, from its start
+        lag_phi, lag_theta = 0.0, 0.0   # the attitude flown, with the inner loop's lag
         guard_out[n, 0] = 0
         guard_out[n, 1] = 0
         for k in range(n_steps + 1):
-            # Measurements and the six errors of (33) at sample k.
-            r1x, r1y = models.point_ahead(x1, y1, th1, r)
-            r2x, r2y = models.point_ahead(x2, y2, th2, r)
-            e_ax, de_ax, e_ay, de_ay = control.drone_errors(ax, ay, avx, avy, target)
-            e_1x, e_1y = control.g1_errors(r1x, r1y, ax, ay, target)
+            # Measurements and the six errors of (33) at sample k: the positions as the
+            # mocap gives them (with its noise in the testbed model; the true ones else)
+            max_, may_, mx1, my1, mx2, my2 = ax, ay, x1, y1, x2, y2
+            if measured:
+                max_ = max_ + mocap_noise[n, k, 0]
+                may_ = may_ + mocap_noise[n, k, 1]
+                mx1 = mx1 + mocap_noise[n, k, 2]
+                my1 = my1 + mocap_noise[n, k, 3]
+                mx2 = mx2 + mocap_noise[n, k, 4]
+                my2 = my2 + mocap_noise[n, k, 5]
+            r1x, r1y = models.point_ahead(mx1, my1, th1, r)
+            r2x, r2y = models.point_ahead(mx2, my2, th2, r)
+            e_ax, de_ax, e_ay, de_ay = control.drone_errors(max_, may_, avx, avy, target)
+            e_1x, e_1y = control.g1_errors(r1x, r1y, max_, may_, target)
             e_2x, e_2y = control.g2_errors(r2x, r2y, r1x, r1y, target)
             errors_out[n, k, 0] = e_ax
             errors_out[n, k, 1] = e_ay
@@ -278,13 +309,13 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
             theta = theta + d[1]
             if safe_avoidance:
                 v1, w1, _, _ = control.safe_ground_command(
-                    th1, x1, y1, r1x, r1y, e_1x, e_1y, k_1, obs_x, obs_y, obs_room, x2, y2,
+                    th1, mx1, my1, r1x, r1y, e_1x, e_1y, k_1, obs_x, obs_y, obs_room, mx2, my2,
                     limits, dt, apf_enabled, d[2], d[3], guard_params[3], safe_params[0])
                 v2, w2, _, _ = control.safe_ground_command(
-                    th2, x2, y2, r2x, r2y, e_2x, e_2y, k_2, obs_x, obs_y, obs_room, x1, y1,
+                    th2, mx2, my2, r2x, r2y, e_2x, e_2y, k_2, obs_x, obs_y, obs_room, mx1, my1,
                     limits, dt, apf_enabled, d[4], d[5], guard_params[3], safe_params[0])
             else:
-                v1, w1, _, _ = control.g1_command(th1, r1x, r1y, ax, ay, target, k_1, obs_x,
+                v1, w1, _, _ = control.g1_command(th1, r1x, r1y, max_, may_, target, k_1, obs_x,
                                                   obs_y, limits, dt, apf_enabled, d[2], d[3])
                 v2, w2, _, _ = control.g2_command(th2, r2x, r2y, r1x, r1y, target, k_2, obs_x,
                                                   obs_y, limits, dt, apf_enabled, d[4], d[5])
@@ -305,22 +336,22 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
                 changed = False
                 stuck = False
                 if started_1:
-                    others_x[0], others_y[0] = x2, y2
+                    others_x[0], others_y[0] = mx2, my2
                     others_vx[0], others_vy[0] = (x2 - px2) / dt, (y2 - py2) / dt
                     others_heading[0] = th2
                     v1, w1, act, ok = avoidance.guarded_command(
-                        safe_avoidance, x1, y1, th1, v1, w1, others_x, others_y,
+                        safe_avoidance, mx1, my1, th1, v1, w1, others_x, others_y,
                         others_vx, others_vy, others_heading, speed_1, others_limit,
                         margins_1, share, limits.v_max, limits.omega_max, dt, guard_params[0],
                         guard_params[1], guard_params[2])
                     changed = changed or act
                     stuck = stuck or not ok
                 if started_2:
-                    others_x[0], others_y[0] = x1, y1
+                    others_x[0], others_y[0] = mx1, my1
                     others_vx[0], others_vy[0] = (x1 - px1) / dt, (y1 - py1) / dt
                     others_heading[0] = th1
                     v2, w2, act, ok = avoidance.guarded_command(
-                        safe_avoidance, x2, y2, th2, v2, w2, others_x, others_y,
+                        safe_avoidance, mx2, my2, th2, v2, w2, others_x, others_y,
                         others_vx, others_vy, others_heading, speed_2, others_limit,
                         margins_2, share, limits.v_max, limits.omega_max, dt, guard_params[0],
                         guard_params[1], guard_params[2])
@@ -365,6 +396,11 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
             if k == n_steps:
                 break
             # Plant: explicit Euler with the inputs held over the step.
+            if drone_disturbance[4] > 0.0:       # the inner loop's lag (testbed model)
+                beta = drone_disturbance[4]
+                lag_phi = beta * lag_phi + (1.0 - beta) * a_phi
+                lag_theta = beta * lag_theta + (1.0 - beta) * a_theta
+                a_phi, a_theta = lag_phi, lag_theta
             phi_f = a_phi + drone_disturbance[0]    # the attitude flown: trim bias
             theta_f = a_theta + drone_disturbance[1]
             if full_drone:
@@ -393,6 +429,13 @@ def disturbance(seed: int, n_steps: int, variance: float) -> np.ndarray:
     """d(k) ~ N(0, variance I_6) for one run, from its own seeded generator."""
     rng = np.random.default_rng(seed)
     return rng.normal(0.0, math.sqrt(variance), size=(n_steps, 6))
+
+
+def mocap_noise_sequence(seed: Optional[int], n_steps: int, sigma: float) -> np.ndarray:
+    """[n_steps + 1, 6] position noise of the mocap (m, each component N(0, sigma^2)) for
+    the run of ``seed`` (None: 0), a stream of its own beside the input disturbance's."""
+    rng = np.random.default_rng(np.random.SeedSequence([0 if seed is None else seed, 1]))
+    return rng.normal(0.0, sigma, size=(n_steps + 1, 6))
 
 
 def delay_steps(delays, dt: float) -> np.ndarray:
@@ -460,7 +503,9 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
     obs_x, obs_y = control.obstacle_arrays(sc.obstacles)
     feedback = control.drone_feedback_matrix(setup.gains)
     integral_feedback = control.drone_integral_matrix(setup.gains)
-    drone_disturbance = np.array(tuple(sc.drone_bias) + tuple(sc.drone_wind), dtype=float)
+    lag = math.exp(-dt / setup.attitude_tau) if setup.attitude_tau > 0 else 0.0
+    drone_disturbance = np.array(tuple(sc.drone_bias) + tuple(sc.drone_wind) + (lag,),
+                                 dtype=float)
     k_1 = np.ascontiguousarray(setup.gains.k_1)
     k_2 = np.ascontiguousarray(setup.gains.k_2)
     times = np.arange(n_steps + 1) * dt
@@ -485,6 +530,10 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
                                              setup.noise_reading) for s in part])
         else:
             noise = np.zeros((m, 0, 6))
+        if setup.mocap_noise > 0:   # per run, from its seed (0 for an ideal run)
+            mocap = np.stack([mocap_noise_sequence(s, n_steps, setup.mocap_noise) for s in part])
+        else:
+            mocap = np.zeros((m, 0, 6))
         errors = np.empty((m, n_steps + 1, 6))
         d12 = np.empty((m, n_steps + 1))
         traj = np.empty((m if keep_series else 0, n_steps + 1, len(TRAJECTORY_COLUMNS)))
@@ -493,8 +542,8 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
             setup.tilt_limit, drone_disturbance, k_1, k_2, tg,
             setup.limits, obs_x, obs_y, setup.mode != "no_apf", setup.mode == "no_apf",
             collision_distance, setup.full_drone_model, setup.params.drone_mass,
-            dl, sc.guard or safe, guard_params, safe, safe_params, cd, errors, d12, traj,
-            guard_counts)
+            dl, sc.guard or safe, guard_params, safe, safe_params, cd, mocap, errors, d12,
+            traj, guard_counts)
         chunk_results = summarize_series(times, errors, d12, sc.epsilon, collision_distance, part)
         for n, res in enumerate(chunk_results):
             if sc.guard or safe:
