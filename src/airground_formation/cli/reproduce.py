@@ -150,6 +150,6 @@ def register(sub) -> None:
                      help="rewrite only the testbed section of --out")
     rep.add_argument("--fit-testbed", metavar="OUT.yaml",
                      help="fit the testbed model to the three experiments' t-bar (a grid "
-                          "search, about 2 min) and write it as a testbed file; nothing else")
+                          "search, 15 s here) and write it as a testbed file; nothing else")
     rep.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     rep.set_defaults(func=run)
