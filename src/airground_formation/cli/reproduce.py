@@ -47,19 +47,25 @@ def _fit_testbed(args: argparse.Namespace) -> int:
     return 0
 
 
+def _existing_section(path: str, heading: str, option: str, what: str) -> str:
+    """The text of the existing document at ``path``, which must hold ``heading`` (the
+    section ``option`` rewrites); AirGroundError naming the option otherwise."""
+    try:
+        with open(path, encoding="utf-8") as handle:
+            text = handle.read()
+    except OSError as exc:
+        raise AirGroundError("{} rewrites the {} section of an existing {}: {}".format(
+            option, what, path, exc))
+    if heading not in text:
+        raise AirGroundError("{} has no '{}' section to rewrite".format(path, heading.strip()))
+    return text
+
+
 def _testbed_only(args: argparse.Namespace) -> int:
     """--testbed-only: rewrite the testbed section of an existing --out."""
     from airground_formation.study.reproduction import experiments_testbed_section
     from airground_formation.study.testbed import TESTBED_HEADING
-    try:
-        with open(args.out, encoding="utf-8") as handle:
-            text = handle.read()
-    except OSError as exc:
-        raise AirGroundError("--testbed-only rewrites the testbed section of an existing {}: "
-                             "{}".format(args.out, exc))
-    if TESTBED_HEADING not in text:
-        raise AirGroundError("{} has no '{}' section to rewrite".format(
-            args.out, TESTBED_HEADING.strip()))
+    text = _existing_section(args.out, TESTBED_HEADING, "--testbed-only", "testbed")
     start = text.index(TESTBED_HEADING)
     end = text.find("\n## ", start + len(TESTBED_HEADING))
     end = len(text) if end < 0 else end
@@ -89,15 +95,7 @@ def run(args: argparse.Namespace) -> int:
     if args.testbed_only:
         return _testbed_only(args)
     if args.live_only:
-        try:
-            with open(args.out, encoding="utf-8") as handle:
-                text = handle.read()
-        except OSError as exc:
-            raise AirGroundError("--live-only rewrites the live section of an existing {}: "
-                                 "{}".format(args.out, exc))
-        if LIVE_HEADING not in text:
-            raise AirGroundError("{} has no '{}' section to rewrite".format(
-                args.out, LIVE_HEADING.strip()))
+        text = _existing_section(args.out, LIVE_HEADING, "--live-only", "live")
         live_results, why = _live_runs(args, report)
         text = text[:text.index(LIVE_HEADING)] + live_graph_section(live_results, why)
         with open(args.out, "w", encoding="utf-8") as handle:
