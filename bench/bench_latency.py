@@ -617,6 +617,58 @@ def verdicts(flat, label):
     return lines
 
 
+#: The shipped gains whose delay margins (synthesis/delay.py) the chain's delay is read against.
+MARGIN_GAINS = ("gains_simulation.yaml", "gains_experiment.yaml", "gains_delay8.yaml")
+
+
+def gains_margins():
+    """{gains file: (delay margin in samples, dt)} of the shipped gains."""
+    from airground_formation.study.scenario import CONFIG_DIR
+    from airground_formation.synthesis.delay import analyse_delay
+    from airground_formation.synthesis.gains import load_controller_gains
+    out = {}
+    for name in MARGIN_GAINS:
+        gains = load_controller_gains(os.path.join(CONFIG_DIR, name))
+        out[name] = (analyse_delay(gains, 0).margin.margin_steps, gains.model.dt)
+    return out
+
+
+def delay_budget(fig, margins):
+    """The chain's delay in one phase (ms): mocap capture -> frame sent (the stub), frame
+    sent -> the controller's step (relay, ROS, the trigger's wait), step -> command at the
+    robot (the step's call, the bridge, TCP), and the whole, capture -> command at the robot
+    (the pose age: the input delay beyond the discrete model's own, which takes the command
+    of sample k to act from k), against each shipped gains' delay margin."""
+    pooled = fig["pooled"]
+    total = pooled["pose_age"]["p99"]
+    out = {"capture_to_sent_ms": fig["stub_send_delay_ms"],
+           "sent_to_step_ms": pooled["relay_to_step"],
+           "step_to_robot_ms": pooled["step_to_arrival"],
+           "step_compute_ms": pooled["compute"], "capture_to_robot_ms": pooled["pose_age"],
+           "margins": {}}
+    for name, (steps, dt) in margins.items():
+        budget = None if steps is None else 1000.0 * steps * dt
+        out["margins"][name] = {
+            "margin_steps": steps, "margin_ms": budget,
+            "headroom_ms": None if budget is None or total is None else round(budget - total, 3)}
+    return out
+
+
+def print_budget(label, budget):
+    def pair(d):
+        return "{} / {}".format(d.get("p50"), d.get("p99"))
+    print("  delay budget ({}; p50 / p99 ms): capture -> frame sent {}; frame sent -> step {}; "
+          "step -> command at the robot {} (the step's own call {}); capture -> command at the "
+          "robot {}".format(label, pair(budget["capture_to_sent_ms"]),
+                            pair(budget["sent_to_step_ms"]), pair(budget["step_to_robot_ms"]),
+                            pair(budget["step_compute_ms"]),
+                            pair(budget["capture_to_robot_ms"])))
+    print("  against the shipped gains' delay margins: " + "; ".join(
+        "{} {} samples ({} ms): headroom {} ms".format(
+            name, m["margin_steps"], m["margin_ms"], m["headroom_ms"])
+        for name, m in budget["margins"].items()))
+
+
 def print_phase(label, fig):
     print("{} ({} s, stub send delay p99 {} ms):".format(label, fig["wall_s"],
                                                          fig["stub_send_delay_ms"]["p99"]))
@@ -706,10 +758,14 @@ def main(argv=None):
                 return 1
     ok = True
     flat = {}
+    margins = gains_margins()
+    budgets = {}
     for trigger, res in results.items():
         for kind, fig in res.items():
             label = "{} trigger, {}".format(trigger, kind)
             print_phase(label, fig)
+            budgets[(trigger, kind)] = delay_budget(fig, margins)
+            print_budget(label, budgets[(trigger, kind)])
             for line in verdicts(headline(fig), label):
                 print("  " + line)
             if fig["commands"] < args.min_commands:
@@ -726,6 +782,7 @@ def main(argv=None):
                     "rospy_two_hop_p99_ms", "others_cpu_percent"):
             flat["loaded_" + key] = loaded[key]
     flat["cpu_percent"] = base["unloaded"]["cpu_percent"]
+    flat["delay_budget"] = budgets[(flat["trigger"], "unloaded")]
     flat["targets_met"] = {k: (flat[k] is not None and flat[k] < lim)
                            for k, (lim, _) in TARGETS.items()}
     if "pose" in results and flat["trigger"] != "pose":
