@@ -622,14 +622,16 @@ MARGIN_GAINS = ("gains_simulation.yaml", "gains_experiment.yaml", "gains_delay8.
 
 
 def gains_margins():
-    """{gains file: (delay margin in samples, dt)} of the shipped gains."""
+    """{gains file: (delay margin in samples, dt, whether an unstable delay was found: False
+    means the margin is at least the search's bound)} of the shipped gains."""
     from airground_formation.study.scenario import CONFIG_DIR
     from airground_formation.synthesis.delay import analyse_delay
     from airground_formation.synthesis.gains import load_controller_gains
     out = {}
     for name in MARGIN_GAINS:
         gains = load_controller_gains(os.path.join(CONFIG_DIR, name))
-        out[name] = (analyse_delay(gains, 0).margin.margin_steps, gains.model.dt)
+        margin = analyse_delay(gains, 0).margin
+        out[name] = (margin.margin_steps, gains.model.dt, margin.first_unstable_steps is not None)
     return out
 
 
@@ -646,10 +648,10 @@ def delay_budget(fig, margins):
            "step_to_robot_ms": pooled["step_to_arrival"],
            "step_compute_ms": pooled["compute"], "capture_to_robot_ms": pooled["pose_age"],
            "margins": {}}
-    for name, (steps, dt) in margins.items():
+    for name, (steps, dt, bounded) in margins.items():
         budget = None if steps is None else 1000.0 * steps * dt
         out["margins"][name] = {
-            "margin_steps": steps, "margin_ms": budget,
+            "margin_steps": steps, "margin_ms": budget, "margin_is_lower_bound": not bounded,
             "headroom_ms": None if budget is None or total is None else round(budget - total, 3)}
     return out
 
@@ -664,8 +666,9 @@ def print_budget(label, budget):
                             pair(budget["step_compute_ms"]),
                             pair(budget["capture_to_robot_ms"])))
     print("  against the shipped gains' delay margins: " + "; ".join(
-        "{} {} samples ({} ms): headroom {} ms".format(
-            name, m["margin_steps"], m["margin_ms"], m["headroom_ms"])
+        "{} {}{} samples ({} ms): headroom {} ms".format(
+            name, ">= " if m["margin_is_lower_bound"] else "", m["margin_steps"],
+            m["margin_ms"], m["headroom_ms"])
         for name, m in budget["margins"].items()))
 
 

@@ -141,8 +141,8 @@ def test_the_delay_budget_reads_the_chain_against_each_gains_margin(bench):
     margins = bench.gains_margins()
     # the shipped gains' margins (synthesis/delay.py): 4 and 8 samples of 20 ms, and the
     # delay-certified gains' at least their 8
-    assert margins["gains_simulation.yaml"] == (4, 0.02)
-    assert margins["gains_experiment.yaml"] == (8, 0.02)
+    assert margins["gains_simulation.yaml"] == (4, 0.02, True)
+    assert margins["gains_experiment.yaml"] == (8, 0.02, True)
     assert margins["gains_delay8.yaml"][0] >= 8
     ms = {"n": 10, "p50": 1.0, "p99": 2.0}
     fig = {"stub_send_delay_ms": ms,
@@ -150,6 +150,7 @@ def test_the_delay_budget_reads_the_chain_against_each_gains_margin(bench):
                       "pose_age": {"n": 10, "p50": 9.0, "p99": 15.0}}}
     budget = bench.delay_budget(fig, margins)
     assert budget["margins"]["gains_simulation.yaml"] == {
-        "margin_steps": 4, "margin_ms": 80.0, "headroom_ms": 65.0}
+        "margin_steps": 4, "margin_ms": 80.0, "margin_is_lower_bound": False,
+        "headroom_ms": 65.0}
     assert budget["margins"]["gains_experiment.yaml"]["headroom_ms"] == 145.0
     assert budget["capture_to_robot_ms"]["p99"] == 15.0
