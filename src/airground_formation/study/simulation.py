@@ -329,10 +329,12 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
             if not started_2:
                 v2, w2 = 0.0, 0.0
             if guard_enabled:
-                # Each robot's guard (core/guard.py): the other's centre, its velocity
-                # estimated from the last two samples and its heading; G1 takes G2 at its
-                # estimate, G2 takes G1 at its worst case (any |v| <= v_max along G1's
-                # heading) and keeps the priority margin; the obstacles at rest.
+                # Each robot's guard (core/guard.py): the other's centre as the mocap gives
+                # it, its velocity estimated from the last two samples and its heading; the
+                # obstacles at rest. Paper mode: G1 takes G2 at its estimate, G2 takes G1 at
+                # its worst case (any |v| <= v_max along G1's heading) and keeps the priority
+                # margin. Safe mode (core/avoidance.py:guarded_command): each keeps its share
+                # of the pair's barrier and the other's excess, no worst case, no margin.
                 changed = False
                 stuck = False
                 if started_1:
