@@ -3,8 +3,9 @@ recorded and read back. The formation monitor's t-bar (its last /formation/error
 same bag) is `analyze`'s on the same poses (the bag's, up to the newest sample the
 monitor had looked at) to a microsecond, however the machine scheduled the monitor; the
 read-back t-bar (from the supervisor's start) is the offline study's within 10 %. A run's
-master is started and waited for before roslaunch (whose own wait, 10 s, a busy CI machine
-overran), and a port that is not a master's is a clear error, not a hang."""
+master (roscore: the master and rosout) is started and waited for before roslaunch (whose
+own wait, 10 s, a busy CI machine overran); another program's port, or another master, is a
+clear error, not a hang or a shared graph."""
 
 import glob
 import os
@@ -39,12 +40,17 @@ def test_one_live_run_reads_back_as_the_monitor_saw_it(ros_env, tmp_path):
 
 def test_a_runs_master_answers_before_roslaunch_and_a_taken_port_is_an_error(ros_env):
     import xmlrpc.client
+    from airground_formation.live.runs import _parent_pid
     from airground_formation.ports import free_port
     port = free_port()
     proc = start_master(port, ros_env)
-    try:   # it answers the master API at once: what roslaunch waits for
-        code, _, pid = xmlrpc.client.ServerProxy("http://127.0.0.1:{}".format(port)).getPid("/t")
-        assert code == 1 and pid == proc.pid
+    try:   # its own master answers the master API at once: what roslaunch waits for
+        master = xmlrpc.client.ServerProxy("http://127.0.0.1:{}".format(port))
+        code, _, pid = master.getPid("/t")
+        assert code == 1 and _parent_pid(pid) == proc.pid
+        # a second run given the same port does not take the first one's master for its own
+        with pytest.raises(LiveGraphError, match=str(port)):
+            start_master(port, ros_env, timeout=20.0)
     finally:
         stop_process(proc)
     assert proc.returncode is not None

@@ -48,9 +48,9 @@ class AvoidanceTest(unittest.TestCase):
                          queue_size=50)
         # the offline study after the subscriptions: a slow start of it (numba's compile on
         # a busy machine) must not cost the recording the run's beginning. The robots'
-        # commands one sample late, as live (each acts on a pose a loop old): where the
-        # robots meet (the cones scenario) t-bar moves with it (23.1 s at once, 33.3 s one
-        # sample late, 25-33 s live)
+        # commands one sample late, as live (each acts on a pose a loop old; the guard's
+        # limits grow by that sample's link clearance, 0.02 m): where the robots meet (the
+        # cones scenario) t-bar moves with the delay
         offline = simulate(replace(make_setup(scenario, "ideal"), command_delay=(0, 1, 1)))[0]
         deadline = time.monotonic() + float(rospy.get_param("~wall_timeout", 150.0))
         while time.monotonic() < deadline and not rospy.is_shutdown():

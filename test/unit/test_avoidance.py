@@ -120,9 +120,25 @@ def test_the_circulation_is_continuous_where_u_turns_square_to_the_other_robot()
     before = _circ(-1e-6, 1.0, 0.0, 0.0, 2.0, 0.0, 0.4, 0.0, LIMIT, BAND)
     after = _circ(1e-6, 1.0, 0.0, 0.0, 2.0, 0.0, 0.4, 0.0, LIMIT, BAND)
     assert math.hypot(after[0] - before[0], after[1] - before[1]) < 1e-5
-    # and a u that mostly approaches is still mostly turned
+    # and a u that mostly approaches is turned whole, its share against the turn (+y, the
+    # tie turning right, -y) cancelled too
     ux, uy = _circ(1.0, 0.1, 0.0, 0.0, 2.0, 0.0, LIMIT, 0.0, LIMIT, BAND)
-    assert abs(ux) < 1e-9 and uy == pytest.approx(0.1 - 1.0)
+    assert abs(ux) < 1e-9 and uy == pytest.approx(-1.0)
+
+
+@pytest.mark.parametrize("u,goal_y,obstacles", [
+    ((0.4, 0.4), 0.0, NONE),      # the tie turns right, u points left-forward
+    ((0.4, 0.5), 0.5, "cone"),    # the goal's side (left) closed: u points into it
+    ((0.4, 0.4), 0.5, "cone"),
+])
+def test_at_the_limit_an_approach_against_the_turn_is_still_a_turn(u, goal_y, obstacles):
+    # u' = u + w a (t - n) alone left these at (0, +0.1) or (0, 0): a stop with the way
+    # blocked (the review of stop 34)
+    if obstacles == "cone":
+        obstacles = (np.array([LIMIT - 0.02]), np.array([0.2]), np.array([LIMIT + 0.255]))
+    ux, uy = _circ(u[0], u[1], 0.0, 0.0, 2.0, goal_y, LIMIT, 0.0, LIMIT, BAND,
+                   obstacles=obstacles)
+    assert abs(ux) < 1e-9 and uy < -0.3
 
 
 def test_a_cone_beside_the_other_robot_sends_the_turn_round_the_open_side():
@@ -403,7 +419,7 @@ def test_with_a_command_delay_the_guard_keeps_the_robots_apart():
     assert setup.link_clearance == pytest.approx(0.12)
     run = simulate(setup)[0]
     assert not run.collided and run.min_center_distance_12 > 2 * 0.13, run
-    # none without the guard's delay, and none without a guard
+    # none without a delay
     assert make_setup(sc, "ideal").link_clearance == 0.0
 
 

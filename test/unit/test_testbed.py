@@ -71,7 +71,16 @@ def test_the_mocap_noise_reaches_what_the_controllers_see_and_not_the_plant():
     # noise alone, about 0.01 m
     diff = noisy.errors[0] - plain.errors[0]
     assert 0.0 < np.abs(diff).max() < 0.06
-    assert np.array_equal(noisy.trajectory[0, :10], plain.trajectory[0, :10])
+    # the controllers see it: their first commands differ ...
+    assert not np.array_equal(noisy.trajectory[0, 10:16], plain.trajectory[0, 10:16])
+    # ... and the plant does not: each robot moves from its true pose by its command
+    from airground_formation.core import models
+    traj = noisy.trajectory
+    for k in range(0, 200, 17):
+        for c, v in ((4, 12), (7, 14)):
+            step = models.unicycle_step(traj[k, c], traj[k, c + 1], traj[k, c + 2],
+                                        traj[k, v], traj[k, v + 1], setup.dt)
+            assert np.allclose(step, traj[k + 1, c:c + 3], rtol=0, atol=1e-12)
     # the same seed, the same noise
     again = simulate(noisy_setup, keep_series=True)[0]
     assert np.array_equal(again.errors, noisy.errors)
@@ -113,3 +122,16 @@ def test_simulate_takes_a_testbed_file(capsys, tmp_path):
     bad.write_text("attitude_tau: 5\n")
     assert cli.main(["simulate", "--scenario", "exp_line_segment", "--testbed", str(bad)]) == 2
     assert "attitude_tau" in capsys.readouterr().err
+
+
+def test_a_batch_target_too_tight_for_the_guards_delay_is_refused_in_either_mode():
+    from airground_formation.study.scenario import with_avoidance
+    sc = replace(load_scenario("exp_line_segment"), guard=True)
+    setup = replace(make_setup(sc, "ideal"), command_delay=(0, 6, 6))   # + 0.12 m
+    tight = np.array([list(sc.target[:4]) + [0.70, 0.0]])               # < 0.65 + 0.12
+    for s in (setup, replace(setup, scenario=with_avoidance(sc, "safe"))):
+        with pytest.raises(ConfigError) as err:
+            simulate(s, targets=tight)
+        assert err.value.key == "delta_12"
+    # without the guard nothing is refused
+    simulate(replace(setup, scenario=replace(sc, guard=False)), targets=tight)

@@ -90,6 +90,12 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.live_rate) and 0 < args.live_rate <= 10):
         raise AirGroundError("--live-rate must be in (0, 10], got {}".format(args.live_rate))
     report = None if args.quiet else (lambda line: print(line, file=sys.stderr, flush=True))
+    if sum(bool(x) for x in (args.fit_testbed, args.testbed_only, args.live_only)) > 1:
+        raise AirGroundError("--fit-testbed, --testbed-only and --live-only each do one job: "
+                             "give one of them")
+    if args.testbed:   # read before the long work, so that a typo costs nothing
+        from airground_formation.study.testbed import load_testbed
+        load_testbed(args.testbed)
     if args.fit_testbed:
         return _fit_testbed(args)
     if args.testbed_only:

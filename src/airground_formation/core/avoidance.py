@@ -68,6 +68,12 @@ RECIPROCAL_SHARE = 0.5
 #: Width (m) of the band beyond the guard's limit in which the circulation acts.
 CIRCULATION_BAND = 0.25
 
+#: The circulation cancels the share of u that opposes its turn once u's approach reaches
+#: this fraction of |u| (linearly from 0 below it, so that the rule stays continuous in u).
+#: A continuous rule has to leave u' = 0 for some u at the limit; this confines those u to
+#: within about 0.09 rad of -t (the way round's opposite).
+OPPOSITE_RAMP = 0.1
+
 
 def feasible_spacing(d_safe: float, r: float, margin: float = FEASIBILITY_MARGIN) -> float:
     """The least distance (m) between two robots' desired points R of a feasible
@@ -152,9 +158,12 @@ def circulation(ux, uy, cx, cy, goal_x, goal_y, other_x, other_y, limit, band, o
     centre and the centres are closer than limit + band. With n the unit vector towards
     the other centre, a = u . n > 0 the approach, t the tangent on the side of the goal
     (right of n when the goal lies on the line: the tie-break) and w = clip((limit + band -
-    d) / band, 0, 1), u' = u + w a (t - n): the approach fades into a turn about the other
-    robot, continuously in u (nothing changes as a goes to 0, so a robot whose u swings
-    about the normal does not chatter between two commands). The side is the goal's, not
+    d) / band, 0, 1), u' = u + w (a (t - n) + c t): the approach fades into a turn about
+    the other robot, continuously in u (nothing changes as a goes to 0, so a robot whose u
+    swings about the normal does not chatter between two commands); c cancels the share
+    b = u . t < 0 that opposes the turn, c = -b min(1, a / (OPPOSITE_RAMP |u|)), so that
+    at the limit (w = 1) u' = (a + b + c) t is a turn for every u but those within about
+    0.09 rad of -t. The side is the goal's, not
     u's: a robot turning on the spot swings its point R and with it u, not the goal; and
     as the robot goes round, the goal moves further to that side until the way is free.
     Where an obstacle closes the goal's side (:func:`side_closed`; ``obstacles_room``: per
@@ -190,7 +199,15 @@ def circulation(ux, uy, cx, cy, goal_x, goal_y, other_x, other_y, limit, band, o
         side = -side
     tx = -side * ny    # left of n is (-ny, nx)
     ty = side * nx
-    return ux + w * a * (tx - nx), uy + w * a * (ty - ny)
+    # the share of u across the line that opposes t is cancelled too, fully once u
+    # approaches by OPPOSITE_RAMP |u| or more (continuously from a = 0): else a u pointing
+    # between n and -t turned into u' = 0 at the limit, a stop with the way blocked
+    b = ux * tx + uy * ty
+    cancel = 0.0
+    if b < 0.0:
+        cancel = -b * min(1.0, a / (OPPOSITE_RAMP * math.hypot(ux, uy)))
+    return (ux + w * (a * (tx - nx) + cancel * tx),
+            uy + w * (a * (ty - ny) + cancel * ty))
 
 
 @elementwise

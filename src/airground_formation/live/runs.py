@@ -184,16 +184,17 @@ def links_key(folder: str) -> str:
     return path
 
 
-#: How long (s) a run's master has to answer before the run is given up: roslaunch's own
-#: wait is 10 s (roslaunch.launch._TIMEOUT_MASTER_START), which a busy 2-core machine
+#: How long (s) a run's master (roscore) has to answer before the run is given up:
+#: roslaunch's own wait is 10 s (roslaunch.launch._TIMEOUT_MASTER_START), which a busy 2-core machine
 #: starting several launches at once overran in CI ("could not contact master").
 MASTER_START_TIMEOUT = 60.0
 
 
-def _master_answers(uri: str, timeout: float) -> bool:
-    """True when the master at ``uri`` answers getPid within ``timeout`` s (a socket that
-    accepts and never answers is not one: every wait is bounded)."""
+def _master_pid(uri: str, timeout: float) -> Optional[int]:
+    """The PID the master at ``uri`` gives for getPid within ``timeout`` s, or None (no
+    answer, or an answer that is not the master API's: every wait is bounded)."""
     import http.client
+    import xml.parsers.expat
     import xmlrpc.client
 
     class _Transport(xmlrpc.client.Transport):
@@ -203,34 +204,53 @@ def _master_answers(uri: str, timeout: float) -> bool:
             return conn
 
     try:
-        xmlrpc.client.ServerProxy(uri, transport=_Transport()).getPid("/live_runs")
-        return True
-    except (OSError, xmlrpc.client.Error, http.client.HTTPException):
-        return False
+        code, _, pid = xmlrpc.client.ServerProxy(uri, transport=_Transport()).getPid(
+            "/live_runs")
+    except (OSError, xmlrpc.client.Error, http.client.HTTPException,
+            xml.parsers.expat.ExpatError, ValueError, TypeError):
+        return None
+    return pid if code == 1 and isinstance(pid, int) else None
+
+
+def _parent_pid(pid: int) -> Optional[int]:
+    """The parent of ``pid`` from /proc (None where it cannot be read)."""
+    try:
+        with open("/proc/{}/stat".format(pid), encoding="ascii", errors="replace") as handle:
+            return int(handle.read().rsplit(")", 1)[1].split()[1])
+    except (OSError, ValueError, IndexError):
+        return None
 
 
 def start_master(port: int, env: Mapping[str, str],
                  timeout: float = MASTER_START_TIMEOUT) -> subprocess.Popen:
-    """``rosmaster --core -p port``, returned once it answers getPid over XML-RPC (the
-    master API), or LiveGraphError when it exits or has not answered within ``timeout``."""
-    if shutil.which("rosmaster", path=env.get("PATH")) is None:
-        raise LiveGraphError("rosmaster is not on PATH: source the catkin workspace "
+    """``roscore -p port`` (the master and rosout, as roslaunch would start them), returned
+    once its own master answers getPid over XML-RPC (the master API; a master of another
+    process on the port is not taken for it), or LiveGraphError when it exits or has not
+    answered within ``timeout``. Stopped again on every way out but the return."""
+    if shutil.which("roscore", path=env.get("PATH")) is None:
+        raise LiveGraphError("roscore is not on PATH: source the catkin workspace "
                              "(scripts/env.sh after make setup)")
-    proc = subprocess.Popen(["rosmaster", "--core", "-p", str(port)], env=dict(env),
+    proc = subprocess.Popen(["roscore", "-p", str(port)], env=dict(env),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     uri = "http://127.0.0.1:{}".format(port)
     deadline = time.monotonic() + timeout
-    while True:
-        if proc.poll() is not None:
-            raise LiveGraphError("the run's master on port {} exited with {} before it "
-                                 "answered".format(port, proc.returncode))
-        if _master_answers(uri, max(1.0, min(5.0, deadline - time.monotonic()))):
-            return proc
-        if time.monotonic() > deadline:
-            stop_process(proc)
-            raise LiveGraphError("the run's master on port {} did not answer within {:g} s "
-                                 "(is the port another program's?)".format(port, timeout))
-        time.sleep(0.1)   # polling a process that is starting; the deadline bounds it
+    try:
+        while True:
+            if proc.poll() is not None:
+                raise LiveGraphError("the run's master on port {} exited with {} before it "
+                                     "answered (another master there?)".format(
+                                         port, proc.returncode))
+            pid = _master_pid(uri, max(1.0, min(5.0, deadline - time.monotonic())))
+            if pid is not None and (pid == proc.pid or _parent_pid(pid) == proc.pid):
+                return proc
+            if time.monotonic() > deadline:
+                raise LiveGraphError("the run's master on port {} did not answer within "
+                                     "{:g} s (is the port another program's?)".format(
+                                         port, timeout))
+            time.sleep(0.1)   # polling a process that is starting; the deadline bounds it
+    except BaseException:
+        stop_process(proc)
+        raise
 
 
 def stop_process(proc: subprocess.Popen, timeout: float = 10.0) -> None:
@@ -270,10 +290,10 @@ def run_live(scenario: str, seed: int, rate: float, workdir: str,
             shutil.rmtree(run_dir, ignore_errors=True)
         return LiveRun(scenario, seed, rate, None, None, None, False, None, None, 0.0, None,
                        -1, error=str(exc))
-    cmd = ["roslaunch", "airground_formation", "sim.launch"] + \
-        launch_args(scenario, seed, rate, run_dir, ports)
     t0 = time.monotonic()
     try:
+        cmd = ["roslaunch", "airground_formation", "sim.launch"] + \
+            launch_args(scenario, seed, rate, run_dir, ports)
         proc = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                               universal_newlines=True, timeout=120 + 4 * sc.duration / rate)
         out, code = proc.stdout, proc.returncode

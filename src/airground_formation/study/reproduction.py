@@ -244,7 +244,8 @@ def experiments_testbed_section(path: Optional[str] = None) -> str:
     path = path or DEFAULT_TESTBED
     shown = os.path.relpath(path, os.path.dirname(os.path.dirname(DEFAULT_TESTBED)))
     return testbed_section(load_testbed(path), shown if not shown.startswith("..") else path,
-                           paper=[(n, p) for n, p, _, _ in PAPER_EXPERIMENTS])
+                           paper=[(n, p) for n, p, _, _ in PAPER_EXPERIMENTS],
+                           fit_notes=os.path.realpath(path) == os.path.realpath(DEFAULT_TESTBED))
 
 
 LIVE_HEADING = "\n## Section 5 on the live graph\n"

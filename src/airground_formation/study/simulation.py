@@ -265,7 +265,8 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
         ax, ay, avx, avy = x0[n, 0], x0[n, 1], x0[n, 2], x0[n, 3]
         x1, y1, th1 = x0[n, 4], x0[n, 5], x0[n, 6]
         x2, y2, th2 = x0[n, 7], x0[n, 8], x0[n, 9]
-        # Previous centres, for the velocity estimates the guards use (at rest before t=0).
+        # Previous centres as measured, for the velocity estimates the guards use (at rest
+        # before t=0)
         px1, py1, px2, py2 = x1, y1, x2, y2
         halted = False
         i_ax, i_ay = 0.0, 0.0   # the drone's integrals, from its start
@@ -339,7 +340,7 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
                 stuck = False
                 if started_1:
                     others_x[0], others_y[0] = mx2, my2
-                    others_vx[0], others_vy[0] = (x2 - px2) / dt, (y2 - py2) / dt
+                    others_vx[0], others_vy[0] = (mx2 - px2) / dt, (my2 - py2) / dt
                     others_heading[0] = th2
                     v1, w1, act, ok = avoidance.guarded_command(
                         safe_avoidance, mx1, my1, th1, v1, w1, others_x, others_y,
@@ -350,7 +351,7 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
                     stuck = stuck or not ok
                 if started_2:
                     others_x[0], others_y[0] = mx1, my1
-                    others_vx[0], others_vy[0] = (x1 - px1) / dt, (y1 - py1) / dt
+                    others_vx[0], others_vy[0] = (mx1 - px1) / dt, (my1 - py1) / dt
                     others_heading[0] = th1
                     v2, w2, act, ok = avoidance.guarded_command(
                         safe_avoidance, mx2, my2, th2, v2, w2, others_x, others_y,
@@ -416,7 +417,7 @@ def _run_kernel(x0, noise, n_steps, dt, g, feedback, integral_feedback, tilt_lim
             acc_y = acc_y + drone_disturbance[3]
             ax, ay = ax + dt * avx, ay + dt * avy
             avx, avy = avx + dt * acc_x, avy + dt * acc_y
-            px1, py1, px2, py2 = x1, y1, x2, y2
+            px1, py1, px2, py2 = mx1, my1, mx2, my2
             x1, y1, th1 = models.unicycle_step(x1, y1, th1, a_v1, a_w1, dt)
             x2, y2, th2 = models.unicycle_step(x2, y2, th2, a_v2, a_w2, dt)
 
@@ -496,7 +497,9 @@ def simulate(setup: SimulationSetup, seeds: Optional[List[Optional[int]]] = None
         return arr
     all_x0 = per_run(initial_states, initial_state(sc), 10, "initial_states")
     all_targets = per_run(targets, tuple(sc.target), 6, "targets")
-    if sc.avoidance == "safe":   # the scenario's own target is checked by make_setup
+    # every target against the feasible spacing where the guard needs it (the scenario's own
+    # target: make_setup, and SimulationSetup with the link's delay)
+    if sc.avoidance == "safe" or (sc.guard and setup.link_clearance > 0):
         for row in all_targets:
             avoidance.check_formation(avoidance.formation_pairs(row[4:6]),
                                       setup.params.d_safe, setup.limits.r, sc.source,

@@ -198,6 +198,24 @@ def testbed_yaml(fit: FitResult, dt: float = 0.02) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: What the shipped file's fit (2026-12-25, the default grid) says beside published figures:
+#: measured once on that grid, so written for that file only.
+SHIPPED_FIT_NOTES = """**Against published figures.** tum_ardrone's state estimator (Engel, Sturm, Cremers)
+models the AR.Drone's roll and pitch as first order at c3 = 10 1/s, a time constant of
+0.1 s, and its control delay as 45 ms plus the measured odometry ping (with 20 ms added for
+ROS; at least 50 ms, about 90 ms at its default 25 ms ping). The fitted 140 ms is above
+that, and the fitted tau is about five times the estimator's. No published FL-AIR figure
+for the attitude loop was found in the sources at hand.
+
+**What the fit does not pin down.** On the grid of 2026-12-25 the best pair's neighbours
+are far worse (tau 0.5 or 0.6 s at 140 ms: 25 % and 42 %; 120 or 160 ms at tau 0.55 s:
+22 % and 39 %), and the next best pairs lie far apart: (0.75 s, 20 ms) 14.9 %, (0.65 s,
+80 ms) 15.9 %, (0.75 s, 0 ms) 16.2 %, (0.60 s, 120 ms) 16.6 %. The three t̄ trade tau
+against the delay and do not identify the delay; with tau held to 0.2 s or less no pair
+came within 29 %. Read tau as everything that slows the drone's response beyond (5) (its
+onboard loops, the oscillation of Fig. 10), not as a measurement of its attitude loop.
+"""
+
 #: Where docs/reproduction.md's testbed section starts (``reproduce --testbed-only``
 #: rewrites it up to the next section of the same level).
 TESTBED_HEADING = "\n### The testbed model (beyond the paper)\n"
@@ -208,10 +226,10 @@ def _t(value: Optional[float]) -> str:
 
 
 def testbed_section(model: TestbedModel, display: str = "config/testbed_ardrone.yaml",
-                    paper: Sequence[Tuple[str, float]] = ()) -> str:
-    """docs/reproduction.md's section: the model's values beside published ones, and each
-    Section 5 experiment (``paper``: (scenario, the paper's t-bar)) offline without and
-    with the model, noise-free but for the mocap's."""
+                    paper: Sequence[Tuple[str, float]] = (), fit_notes: bool = True) -> str:
+    """docs/reproduction.md's section: the model, each Section 5 experiment (``paper``:
+    (scenario, the paper's t-bar)) offline without and with it, noise-free but for the
+    mocap's, and with ``fit_notes`` (the shipped file) its fit beside published figures."""
     import numpy as np
     rows = []
     reached = {}
@@ -233,7 +251,9 @@ def testbed_section(model: TestbedModel, display: str = "config/testbed_ardrone.
             dev, "at {:.2f} s, {:.3f} m".format(res.first_collision_time,
                                                res.min_center_distance_12)
             if res.collided else "no ({:.3f} m)".format(res.min_center_distance_12)))
-    dt = 0.02
+    dt = make_setup(load_scenario(FIT_EXPERIMENTS[0][0]), "ideal").dt
+    published = SHIPPED_FIT_NOTES if fit_notes else (
+        "This is not the shipped file: the shipped fit's notes do not apply to it.\n")
     text = TESTBED_HEADING + """
 `{display}` ({name}), applied by `simulate --testbed {display}` (study/testbed.py):
 the drone's inner attitude loop as a first-order lag of time constant **tau = {tau:g} s**,
@@ -247,23 +267,13 @@ noise held; for each pair the three obstacle-free experiments (Triangle Top, Lin
 Triangle Right, the experimental gains (38)-(40), eps 0.20 m) run once, and the pair whose
 largest |t̄ / paper − 1| is least is kept (ties: the smaller tau, then the smaller delay).
 
-**Against published figures.** tum_ardrone's state estimator (Engel, Sturm, Cremers) models
-the AR.Drone's roll and pitch as first order at c3 = 10 1/s, a time constant of 0.1 s, and
-its control delay as 45 ms plus the measured odometry ping (with 20 ms added for ROS; at
-least 50 ms, about 90 ms at its default 25 ms ping). The fitted delay lies in that range's
-upper part; the fitted tau is about five times the estimator's. No published FL-AIR figure
-for the attitude loop was found in the sources at hand. Read tau as everything that slows
-the drone's response beyond (5) (the onboard loops, the oscillation of Fig. 10), not as a
-measurement of the attitude loop: with tau held to 0.2 s or less no delay of the grid came
-within 29 % of the three t̄ (the grid of 2026-12-25), and the best pair's neighbours on the
-grid are 15-17 % off: the fit is a narrow one.
-
+{published}
 | scenario | paper t̄ (s) | offline t̄ (s) | testbed model t̄ (t̄₁, t̄₂) (s) | vs paper | G1-G2 collision (least centre distance) |
 |---|---|---|---|---|---|
 {rows}
 """.format(display=display, name=model.name, tau=model.attitude_tau,
            delay=1000 * model.link_delay, steps=model.delay_steps(dt),
-           noise=model.mocap_noise, rows="\n".join(rows))
+           noise=model.mocap_noise, rows="\n".join(rows), published=published)
     if collided:
         text += ("\nWith the link's delay the paper's APF alone (no guard, as in the paper) let "
                  "G1 and G2 within 2 d_Safe in {}; the experiments report no collision.\n"
