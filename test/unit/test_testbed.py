@@ -37,6 +37,12 @@ def test_a_missing_or_broken_file_is_a_config_error(tmp_path):
     bad.write_text("attitude_tau: [0.1\n")
     with pytest.raises(ConfigError):
         load_testbed(str(bad))
+    bad.write_bytes(b"name: \xff\xfe\n")
+    with pytest.raises(ConfigError):
+        load_testbed(str(bad))
+    bad.write_text("1: 2\nattitude_tau: 0.1\nzz: 3\n")   # unknown keys of mixed types
+    with pytest.raises(ConfigError):
+        load_testbed(str(bad))
 
 
 def test_the_paper_model_changes_nothing():

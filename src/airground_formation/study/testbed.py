@@ -82,7 +82,7 @@ def parse_testbed(data: Any, source: Optional[str] = None) -> TestbedModel:
     if not isinstance(data, dict):
         raise ConfigError("testbed", "must be a mapping of {}, got {!r}".format(
             ", ".join(_KEYS), type(data).__name__), source)
-    unknown = sorted(set(data) - set(_KEYS))
+    unknown = sorted(str(k) for k in set(data) - set(_KEYS))
     if unknown:
         raise ConfigError(unknown[0], "unknown key (known: {})".format(", ".join(_KEYS)), source)
     name = data.get("name", "testbed")
@@ -103,6 +103,8 @@ def load_testbed(path: str) -> TestbedModel:
             data = yaml.safe_load(handle)
     except OSError as exc:
         raise ConfigError("testbed", "cannot read {}: {}".format(path, exc.strerror), path)
+    except UnicodeDecodeError as exc:
+        raise ConfigError("testbed", "not UTF-8 text: {}".format(exc), path)
     except yaml.YAMLError as exc:
         raise ConfigError("testbed", "not valid YAML: {}".format(exc), path)
     return parse_testbed(data, path)
