@@ -28,12 +28,11 @@ import tf2_ros
 from geometry_msgs.msg import PoseStamped
 from rosgraph_msgs.msg import Clock
 
-from airground_formation.cli.simulate import parse_delay_steps
 from airground_formation.msg import FormationError
 from airground_formation.study.scenario import load_scenario, with_avoidance
 from airground_formation.study.simulation import make_setup, simulate
 
-from faultcheck import live_scenario
+from faultcheck import live_offline_setup
 
 
 class FormationTest(unittest.TestCase):
@@ -45,9 +44,7 @@ class FormationTest(unittest.TestCase):
         sim_span = float(rospy.get_param("~sim_span", 0.0))
         max_wall = float(rospy.get_param("~max_wall", 0.0))
         formation = bool(rospy.get_param("~formation", True))
-        scenario = live_scenario(name)
-        delay = parse_delay_steps(str(rospy.get_param("~delay_steps", 0)))
-        gains = rospy.get_param("/g1_controller/gains", "") or None
+        scenario, setup, delay, gains = live_offline_setup(name)
         tf_buffer = tf2_ros.Buffer()
         tf2_ros.TransformListener(tf_buffer)
         # the newest pose of each body, replaced whole (one assignment) by its callback
@@ -83,8 +80,7 @@ class FormationTest(unittest.TestCase):
         rospy.Subscriber("/clock", Clock, on_clock, queue_size=50)
         # the offline study after the subscriptions: a slow start of it (numba's compile on
         # a busy machine) must not cost the recording the run's beginning
-        offline = simulate(replace(make_setup(scenario, "ideal", gains_path=gains),
-                                   command_delay=delay))[0]
+        offline = simulate(replace(setup, command_delay=delay))[0]
         self.assertIsNotNone(offline.t_bar, "the offline study does not settle")
         if rospy.get_param("~paper_fails", False):
             # a start the paper's method cannot form: with its guard, both robots are held

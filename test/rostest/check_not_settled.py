@@ -22,11 +22,10 @@ import numpy as np
 import rospy
 import rostest
 
-from airground_formation.cli.simulate import parse_delay_steps
 from airground_formation.msg import FormationError
-from airground_formation.study.simulation import make_setup, simulate
+from airground_formation.study.simulation import simulate
 
-from faultcheck import live_scenario
+from faultcheck import live_offline_setup
 
 #: The ground robots' errors of a FormationError (e_DeltaA1, e_Delta12), in (33)'s order.
 GROUND = ("e_da1x", "e_da1y", "e_d12x", "e_d12y")
@@ -52,9 +51,7 @@ class NotSettledTest(unittest.TestCase):
         name = rospy.get_param("~scenario")
         hold = float(rospy.get_param("~hold", 2.0))
         within = float(rospy.get_param("~within", 40.0))
-        scenario = live_scenario(name)
-        delay = parse_delay_steps(str(rospy.get_param("~delay_steps", 0)))
-        gains = rospy.get_param("/g1_controller/gains", "") or None
+        scenario, setup, delay, gains = live_offline_setup(name)
         eps = scenario.epsilon
         # every error message: (stamp, four ground errors, the monitor's held_for)
         seen = []
@@ -65,7 +62,6 @@ class NotSettledTest(unittest.TestCase):
 
         rospy.Subscriber("/formation/error", FormationError, on_error, queue_size=200)
         # the offline study after the subscription (a slow numba start costs no samples)
-        setup = make_setup(scenario, "ideal", gains_path=gains)
         undelayed = simulate(setup, keep_series=True)[0]
         delayed = simulate(replace(setup, command_delay=delay), keep_series=True)[0]
         offline_free = longest_hold(undelayed.times, undelayed.errors[:, 2:6], eps, within)

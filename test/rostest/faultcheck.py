@@ -24,6 +24,19 @@ def live_scenario(name):
     return with_avoidance(scenario, mode)
 
 
+def live_offline_setup(name):
+    """(scenario, setup, command delay, gains) of the offline run a live one is compared
+    with: the controllers' avoidance mode (live_scenario) and gains (their ~gains, sim.launch's
+    gains:=; None: the scenario's), and the checker's ~delay_steps (D or AGENT=D,..., as
+    simulate --delay-steps; 0 by default), left for the caller to apply."""
+    from airground_formation.cli.simulate import parse_delay_steps
+    from airground_formation.study.simulation import make_setup
+    scenario = live_scenario(name)
+    delay = parse_delay_steps(str(rospy.get_param("~delay_steps", 0)))
+    gains = rospy.get_param("/g1_controller/gains", "") or None
+    return scenario, make_setup(scenario, "ideal", gains_path=gains), delay, gains
+
+
 def velocity_of(poses, t0, t1):
     """Least-squares velocity of the poses (stamp, x, y) in [t0, t1), or None."""
     rows = [(s, x, y) for s, x, y in poses if t0 <= s < t1]
