@@ -169,20 +169,29 @@ class GroundControllerCore:
         limit = 2.0 * g.d_safe + g.clearance + SAFE_LIVE_MARGIN
         # the room each obstacle leaves beside the other robot: this limit and its own (the
         # cones first, then the dynamic obstacles, as self.obstacles(now) stacks them)
-        n_static = self.static_obstacles.shape[0]
-        room = np.full(obs_x.shape[0], limit + g.d_safe + g.clearance + g.jammer_radius)
-        room[:n_static] = limit + g.d_safe + g.clearance + g.cone_radius
+        n_dynamic = obs_x.shape[0] - self.static_obstacles.shape[0]
+        room = limit + self._guard_limits(n_dynamic)[0][1:]
         v, w, _, _ = control.safe_ground_command(
             me.yaw, me.x, me.y, rx, ry, zx, zy, self.k, obs_x, obs_y, room, ox, oy,
             self.limits, self.dt, self.apf_enabled, 0.0, 0.0, limit,
             avoidance.CIRCULATION_BAND)
         return v, w
 
+    def _guard_limits(self, n_dynamic: int) -> Tuple[np.ndarray, np.ndarray]:
+        """(limits, margins) of :func:`airground_formation.core.guard.guard_limits` for the
+        other robot, the cones and ``n_dynamic`` dynamic obstacles (one jammer radius for
+        every one), in that order."""
+        g = self.guard
+        n_static = self.static_obstacles.shape[0]
+        lim, mar = guard.guard_limits(self.role, n_static, g.d_safe, g.cone_radius,
+                                      jammer_radius=g.jammer_radius, clearance=g.clearance)
+        return (np.concatenate([lim[:1 + n_static], np.full(n_dynamic, lim[-1])]),
+                np.concatenate([mar[:1 + n_static], np.zeros(n_dynamic)]))
+
     def _guarded(self, me, v: float, w: float, now: float) -> Tuple[float, float]:
         """The guard's command for the paper's (v, w): the bodies in the order of
         :func:`airground_formation.core.guard.guard_limits`."""
         g = self.guard
-        n_static = self.static_obstacles.shape[0]
         fresh_dyn = now - self.dynamic_stamp <= self.obstacle_timeout
         dyn = self.dynamic_obstacles if fresh_dyn else np.zeros((0, 2))
         dyn_v = self._dynamic_velocity if fresh_dyn else np.zeros((0, 2))
@@ -200,12 +209,7 @@ class GroundControllerCore:
         limit = []
         margin = []
         if rows:
-            lim, mar = guard.guard_limits(self.role, n_static, g.d_safe, g.cone_radius,
-                                          jammer_radius=g.jammer_radius,
-                                          clearance=g.clearance)
-            # one jammer radius for every dynamic obstacle; no other robot: drop its entry
-            lim = np.concatenate([lim[:1 + n_static], np.full(dyn.shape[0], lim[-1])])
-            mar = np.concatenate([mar[:1 + n_static], np.zeros(dyn.shape[0])])
+            lim, mar = self._guard_limits(dyn.shape[0])
             if safe:
                 mar[0] = SAFE_LIVE_MARGIN
             if other is None:
